@@ -1,0 +1,122 @@
+"""Tests of ipd_drake.planning.smoothing on tiny 2-D toy problems with fixed seeds."""
+
+import numpy as np
+import pytest
+
+import ipd_drake.planning.cbirrt as cbirrt
+import ipd_drake.planning.smoothing as mut
+
+
+def _project_circle(q):
+    n = np.linalg.norm(q)
+    return None if n < 1e-9 else q / n
+
+
+def _circle_residual(q):
+    return abs(np.linalg.norm(q) - 1.0)
+
+
+def _circle_callables():
+    return dict(distance_fn=cbirrt.euclidean_distance, steer_fn=cbirrt.euclidean_steer,
+                project_fn=_project_circle, is_valid_fn=lambda q: True,
+                is_edge_valid_fn=lambda q1, q2: True)
+
+
+def _zig_zag_on_circle():
+    """Back and forth along the arc from angle 0 to pi; each edge under 0.2."""
+    angles = [0.0]
+    while angles[-1] < np.pi - 0.15:
+        angles += [angles[-1] + 0.15, angles[-1] + 0.05]
+    angles = np.array(angles + [np.pi])
+    path = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    path[0] = [1.02, 0.0]  # a slightly off-manifold root, which must survive as is
+    return path
+
+
+def test_path_length():
+    path = np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 5.0]])
+    assert mut.path_length(path, cbirrt.euclidean_distance) == pytest.approx(6.0)
+    assert mut.path_length(path[:1], cbirrt.euclidean_distance) == 0.0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_smoothing_shortens_zig_zag_on_circle(seed):
+    path = _zig_zag_on_circle()
+    result = mut.shortcut_smooth(
+        path, **_circle_callables(), step_size=0.2, connection_tolerance=0.1,
+        max_iterations=200, max_time_s=10.0, rng=np.random.default_rng(seed))
+    assert np.array_equal(result.path[0], path[0])
+    assert np.array_equal(result.path[-1], path[-1])
+    assert result.length_before == pytest.approx(mut.path_length(path, cbirrt.euclidean_distance))
+    assert result.length_after == pytest.approx(
+        mut.path_length(result.path, cbirrt.euclidean_distance))
+    assert result.length_after < 0.6 * result.length_before
+    # Close to the arc length pi (chords are a little shorter; the root adds a little).
+    assert result.length_after < np.pi + 0.1
+    assert max(_circle_residual(q) for q in result.path[1:]) < 1e-6
+    assert np.all(np.linalg.norm(np.diff(result.path, axis=0), axis=1) <= 0.2 + 0.1 + 1e-12)
+    assert result.num_shortcuts >= 1 and result.iterations == 200
+    assert result.time_s >= 0.0
+
+
+def test_smoothing_keeps_edges_valid_around_obstacle():
+    wall_lo, wall_hi = np.array([4.0, 0.0]), np.array([6.0, 7.0])
+
+    def valid(q):
+        return not (np.all(q >= wall_lo) and np.all(q <= wall_hi))
+
+    def edge_valid(q1, q2):
+        return all(valid(q) for q in np.linspace(q1, q2, 50))
+
+    # A detour over the wall with zig-zags, every edge valid and at most 0.5 long.
+    corners = np.array([[1.0, 1.0], [3.5, 8.0], [6.5, 8.0], [9.0, 1.0]])
+    pieces = []
+    for a, b in zip(corners[:-1], corners[1:]):
+        n = int(np.ceil(np.linalg.norm(b - a) / 0.3)) + 1
+        piece = np.linspace(a, b, n)
+        piece[1:-1:2] += np.array([0.15, -0.15])
+        pieces.append(piece[:-1])
+    path = np.concatenate(pieces + [corners[-1:]])
+    assert all(edge_valid(q1, q2) for q1, q2 in zip(path[:-1], path[1:]))
+    result = mut.shortcut_smooth(
+        path, distance_fn=cbirrt.euclidean_distance, steer_fn=cbirrt.euclidean_steer,
+        project_fn=lambda q: q, is_valid_fn=valid, is_edge_valid_fn=edge_valid,
+        step_size=0.5, connection_tolerance=0.25, max_iterations=100, max_time_s=10.0,
+        rng=np.random.default_rng(0))
+    assert np.array_equal(result.path[0], path[0]) and np.array_equal(result.path[-1], path[-1])
+    assert result.length_after < result.length_before
+    assert all(edge_valid(q1, q2) for q1, q2 in zip(result.path[:-1], result.path[1:]))
+
+
+def test_smoothing_a_planned_path_is_deterministic():
+    options = cbirrt.CbirrtOptions(step_size=0.2, max_iterations=2000)
+    start, goal = np.array([1.0, 0.0]), np.array([-1.0, 0.0])
+    plan = cbirrt.cbirrt(start, goal, sample_fn=lambda rng: rng.uniform(-1.5, 1.5, size=2),
+                         **_circle_callables(), options=options, rng=np.random.default_rng(1))
+    assert plan.success
+    results = [mut.shortcut_smooth(plan.path, **_circle_callables(), step_size=0.2,
+                                   connection_tolerance=0.1, max_iterations=50, max_time_s=10.0,
+                                   rng=np.random.default_rng(5)) for _ in range(2)]
+    assert np.array_equal(results[0].path, results[1].path)
+    assert results[0].length_after <= results[0].length_before
+    assert np.array_equal(results[0].path[0], start) and np.array_equal(results[0].path[-1], goal)
+    assert max(_circle_residual(q) for q in results[0].path) < 1e-6
+
+
+def test_short_paths_are_returned_unchanged():
+    path = np.array([[0.0, 0.0], [1.0, 0.0]])
+    result = mut.shortcut_smooth(
+        path, distance_fn=cbirrt.euclidean_distance, steer_fn=cbirrt.euclidean_steer,
+        project_fn=lambda q: q, is_valid_fn=lambda q: True, is_edge_valid_fn=lambda a, b: True,
+        step_size=0.5, connection_tolerance=0.25, max_iterations=10, max_time_s=1.0,
+        rng=np.random.default_rng(0))
+    assert np.array_equal(result.path, path) and result.iterations == 0
+
+
+def test_bad_path_raises():
+    with pytest.raises(ValueError, match="shape"):
+        mut.shortcut_smooth(
+            np.zeros(3), distance_fn=cbirrt.euclidean_distance, steer_fn=cbirrt.euclidean_steer,
+            project_fn=lambda q: q, is_valid_fn=lambda q: True,
+            is_edge_valid_fn=lambda a, b: True, step_size=0.5, connection_tolerance=0.25,
+            max_iterations=10, max_time_s=1.0, rng=np.random.default_rng(0))
