@@ -173,8 +173,7 @@ def cmd_evaluate_planar(args: argparse.Namespace) -> int:
     write_table_atomically(trials, out / "trials.csv")
     summary = metrics.summarize(trials)
     write_table_atomically(summary, out / "summary.csv")
-    table = metrics.format_paper_table(summary)
-    markdown = metrics.to_markdown(table)
+    _, markdown = metrics.format_paper_table(summary)
     write_text_atomically(
         "# Planar domain (paper Table II layout)\n\n"
         f"Demonstrations: {config.demos or 'built-in synthetic'}; participants: "

@@ -36,6 +36,9 @@ IP_METHODS = ("KF", "CO", "OO")
 PLANAR_SEGMENT_TIME_LIMIT_S = 60.0
 # The authors' gold demonstration for Adherence to Style (participant 1).
 PLANAR_GOLD_DEMO_PREFIX = "9c190ce8"
+# A2S sums DTW costs over matched points, so it depends on point spacing: our paths are
+# resampled to at most this xy spacing (px), about the authors' stored trajectories' 2.4 px.
+A2S_RESAMPLE_STEP_PX = 2.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -90,7 +93,7 @@ def planar_a2f(plan: SequencePlan, problem: PlanarProblem, *, step_px: float = 5
 
 
 def evaluate_plan(plan: SequencePlan, problem: PlanarProblem,
-                  reference: Demonstration | None) -> dict:
+                  reference: np.ndarray | None) -> dict:
     """Metrics of one plan (success, path lengths, A2S, A2F, time); NaN where not defined."""
     domain = problem.domain
     success = bool(plan.success and domain.is_success(plan.path[-1]))
@@ -104,13 +107,15 @@ def evaluate_plan(plan: SequencePlan, problem: PlanarProblem,
     row["path_length"] = metrics.path_length_xy(plan.path)
     row["path_length_paper"] = metrics.path_length_paper_planar(world_to_screen(plan.path))
     if reference is not None:
-        row["a2s"] = metrics.a2s(plan.path, reference.configurations)
+        dense, _ = metrics.densify(plan.path, A2S_RESAMPLE_STEP_PX,
+                                   interpolate_fn=domain.interpolate)
+        row["a2s"] = metrics.a2s(dense, reference)
     row["a2f"] = planar_a2f(plan, problem)
     return row
 
 
 def run_planar_trial(key: TrialKey, *, base_seed: int, problem: PlanarProblem,
-                     model: KeyframeModel, reference: Demonstration | None,
+                     model: KeyframeModel, reference: np.ndarray | None,
                      options: SequencingOptions) -> dict:
     """Plans one trial and returns its row (the TRIAL_COLUMNS)."""
     seed = key.seed(base_seed)
@@ -123,14 +128,21 @@ def run_planar_trial(key: TrialKey, *, base_seed: int, problem: PlanarProblem,
 
 
 def find_reference_demo(demos_by_participant: dict[str, list[Demonstration]],
-                        prefix: str = PLANAR_GOLD_DEMO_PREFIX) -> Demonstration:
-    """The authors' gold demo when present (by file-name prefix), else the first demo."""
+                        prefix: str = PLANAR_GOLD_DEMO_PREFIX) -> np.ndarray:
+    """The A2S reference: (M, 3) world-frame rows of one demonstration.
+
+    The authors' gold demo (found by its file-name prefix) is read with every stored row,
+    repeated timestamps included, exactly as they compared against it; otherwise the first
+    demonstration of the first participant is used.
+    """
     for demos in demos_by_participant.values():
         for d in demos:
-            if Path(d.source_file).name.startswith(prefix):
-                return d
+            if Path(d.source_file).name.startswith(prefix) and Path(d.source_file).exists():
+                if "planar" in str(d.metadata.get("source_format", "")):
+                    return metrics.read_planar_reference(d.source_file, frame="world")
+                return d.configurations
     first = next(iter(demos_by_participant.values()))
-    return first[0]
+    return first[0].configurations
 
 
 def trial_keys(participants: Sequence[str], *, samplings: Sequence[str],
@@ -144,7 +156,7 @@ def run_planar_batch(demos_by_participant: dict[str, list[Demonstration]], *,
                      samplings: Sequence[str] = SAMPLINGS, ip_methods: Sequence[str] = IP_METHODS,
                      trials: int = 20, base_seed: int = 0,
                      segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S,
-                     reference: Demonstration | None = None,
+                     reference: np.ndarray | None = None,
                      progress: Callable[[dict], None] | None = None) -> pd.DataFrame:
     """Runs every trial serially (one keyframe model per participant) and returns trials.
 
@@ -154,7 +166,7 @@ def run_planar_batch(demos_by_participant: dict[str, list[Demonstration]], *,
         trials: trials per participant and condition.
         base_seed: the batch seed; trial seeds derive from it and the trial key.
         segment_time_limit_s: per-segment planning time limit (s).
-        reference: the A2S reference demonstration (default: the gold demo or the first).
+        reference: (M, >= 2) A2S reference rows (default: the gold demo or the first demo).
         progress: called with each finished row.
     """
     domain = PlanarDomain()

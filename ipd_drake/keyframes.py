@@ -251,6 +251,29 @@ class TransitionKeyframe(_KdeDistribution):
 
 
 @dataclasses.dataclass(eq=False)
+class ConfigurationKde(_KdeDistribution):
+    """A gaussian KDE over demonstrated configurations, outside any keyframe model.
+
+    The same distribution as the keyframe and segment KDEs (``sample(rng, n)``,
+    ``log_density(Q)``, ``mean``), built directly from samples: e.g. the task-agnostic
+    demonstrations of the paper's Domain I (:mod:`ipd_drake.sampling`).
+
+    Attributes:
+        samples: (n, nq) configurations, the kernel centres (world units).
+        feature_map: the feature map the KDE lives in (identity for joint angles).
+        bandwidth: KDE bandwidth (feature units).
+    """
+
+    samples: np.ndarray
+    feature_map: FeatureMap = dataclasses.field(repr=False)
+    bandwidth: float = 0.15
+
+    def __repr__(self) -> str:
+        return (f"ConfigurationKde(num_samples={self.num_samples}, nq={self.nq}, "
+                f"bandwidth={self.bandwidth})")
+
+
+@dataclasses.dataclass(eq=False)
 class IntermediateKeyframe(_KdeDistribution):
     """A DTW-aligned keyframe inside a segment.
 

@@ -176,7 +176,7 @@ def plan_ipd_relaxation(problem: SmppProblem, model: KeyframeModel, *,
     points: list[IntersectionPoint] = []
 
     def failed(reason: str, segments=()) -> SequencePlan:
-        _logger.info(f"IPD-Relaxation failed: {reason}")
+        _logger.debug(f"IPD-Relaxation failed: {reason}")
         return SequencePlan(False, np.zeros((0, problem.nq)), np.zeros(0, dtype=int), sequence,
                             points, list(segments), time.perf_counter() - t0, reason)
 

@@ -44,8 +44,9 @@ _TWO_PI = 2.0 * math.pi
 def wrap_angle(a):
     """Wraps radians to (-pi, pi] (a float for a scalar, an array for an array)."""
     if isinstance(a, float | int):
-        return math.pi - (math.pi - a) % _TWO_PI
-    return np.pi - np.mod(np.pi - np.asarray(a, dtype=float), _TWO_PI)
+        return float(a) if -math.pi < a <= math.pi else math.pi - (math.pi - a) % _TWO_PI
+    a = np.asarray(a, dtype=float)
+    return np.where((a > -np.pi) & (a <= np.pi), a, np.pi - np.mod(np.pi - a, _TWO_PI))
 
 
 @dataclasses.dataclass
@@ -324,7 +325,7 @@ class PlanarDomain:
     def distance(self, q: np.ndarray, Q: np.ndarray) -> np.ndarray:
         """Distances (px) from q to each row of Q (M, 3): sqrt(dx^2 + dy^2 + (w dtheta)^2)."""
         d = np.atleast_2d(Q) - q
-        d[:, 2] = self.theta_weight_px_per_rad * (np.pi - np.mod(np.pi - d[:, 2], _TWO_PI))
+        d[:, 2] = self.theta_weight_px_per_rad * wrap_angle(d[:, 2])
         return np.sqrt(np.einsum("ij,ij->i", d, d))
 
     def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:

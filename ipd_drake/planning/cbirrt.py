@@ -76,6 +76,9 @@ class CbirrtOptions:
     # Probability that an iteration's target is a random vertex of the other tree instead of a
     # fresh sample from sample_fn (a connection bias; dimensionless, in [0, 1]).
     random_vertex_fraction: float = 0.1
+    # Before sampling, try one constrained extension straight from start to goal (no random
+    # draw); when it arrives the path is that extension (0 iterations).
+    try_direct_connection: bool = True
     # Cap on the steps of one constrained extension. 250 steps of the default 10 px cross the
     # planar world's diagonal (about 2060 px); for a 7-DOF arm at 0.35 rad it is never binding.
     max_extension_steps: int = 250
@@ -384,8 +387,20 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
                          is_valid_fn=is_valid_fn, is_edge_valid_fn=is_edge_valid_fn,
                          step_size=step_size, connection_tolerance=tolerance,
                          max_steps=options.max_extension_steps, min_step=min_step)
-    trees = (_Tree(start), _Tree(goal))
     counts = dict.fromkeys(EXTEND_STOP_REASONS, 0)
+    if options.try_direct_connection:
+        direct = constrained_extend(start, goal, distance_from_start=d_start_goal,
+                                    **extend_kwargs)
+        counts[direct.stop_reason] += 1
+        if direct.reached:
+            path = np.vstack([start[None, :], direct.configurations, goal[None, :]])
+            if path.shape[0] > 2 and np.array_equal(path[-2], goal):
+                path = np.delete(path, -2, axis=0)
+            path[0] = start
+            path[-1] = goal
+            return PlanResult(True, path, "", 0, time.perf_counter() - t0,
+                              (direct.configurations.shape[0] + 1, 1), 0, counts)
+    trees = (_Tree(start), _Tree(goal))
     a = 0  # index in `trees` of the tree that extends toward this iteration's target
     connection = None  # (index in trees[a], index in trees[1 - a]) once connected
     iteration = 0

@@ -1,0 +1,23 @@
+"""Shared fixtures: the shared-data folder beside the repository, seeded generators."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(1234)
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """../shared/data beside the repository; the test is skipped when it is missing."""
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"needs the authors' published data at {SHARED_DATA} (not present)")
+    return SHARED_DATA

@@ -1,0 +1,40 @@
+"""Notebooks: committed without outputs, and executed in their short test mode."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_committed_without_outputs(path):
+    nb = json.loads(path.read_text())
+    assert nb["cells"][0]["cell_type"] == "markdown", "open with a title cell"
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "code":
+            assert not cell.get("outputs"), f"{path.name}: clear the outputs"
+            assert cell.get("execution_count") is None, f"{path.name}: clear execution counts"
+
+
+@pytest.mark.notebook
+def test_domain2_planar_notebook_runs(tmp_path, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    path = Path(__file__).resolve().parents[1] / "notebooks" / "domain2_planar.ipynb"
+    monkeypatch.setenv("IPD_DRAKE_NOTEBOOK_SHORT", "1")
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": str(path.parent)}})
+    cwd = os.getcwd()
+    try:
+        client.execute()
+    finally:
+        os.chdir(cwd)
+    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                      for o in c.get("outputs", []))
+    assert "success: True" in outputs
