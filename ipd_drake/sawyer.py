@@ -62,7 +62,8 @@ POURING_START_Q = np.array([0.4523310546875, 0.8259462890625, -1.3458369140625, 
 
 
 def build_robot_diagram(*, scene: str | os.PathLike | None = None, scene_text: str | None = None,
-                        time_step: float = 0.0) -> RobotDiagram:
+                        time_step: float = 0.0, meshcat=None,
+                        meshcat_prefix: str = "scene") -> RobotDiagram:
     """Builds a finalized RobotDiagram (MultibodyPlant + SceneGraph) from model directives.
 
     Args:
@@ -71,6 +72,9 @@ def build_robot_diagram(*, scene: str | os.PathLike | None = None, scene_text: s
             ``scene_text`` is not given either.
         scene_text: the directives as YAML text instead of a file (exclusive with ``scene``).
         time_step: the plant's time step (s); 0 for a continuous plant (planning needs no more).
+        meshcat: optional ``pydrake.geometry.Meshcat``: a MeshcatVisualizer of the illustration
+            geometry is added to the diagram (for replays; planning diagrams take none).
+        meshcat_prefix: the Meshcat path of that visualizer.
 
     Returns:
         The built diagram; ``diagram.plant()`` is finalized. Note that a
@@ -94,6 +98,11 @@ def build_robot_diagram(*, scene: str | os.PathLike | None = None, scene_text: s
     resources.configure_parser(builder.parser())
     ProcessModelDirectives(directives, builder.parser())
     builder.plant().Finalize()
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+        MeshcatVisualizer.AddToBuilder(
+            builder.builder(), builder.scene_graph(), meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, prefix=meshcat_prefix))
     _logger.debug(f"built robot diagram from {where}: {builder.plant().num_positions()} positions")
     return builder.Build()
 
