@@ -43,9 +43,9 @@ NaN, a lower bound of +inf, an upper bound of -inf and lower > upper are rejecte
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Iterator, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
@@ -57,6 +57,8 @@ DIMENSION_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
 _TWO_PI = 2.0 * math.pi
 # An angle row at least this wide is free (2*pi minus a little rounding slack).
 _FREE_ANGLE_WIDTH = _TWO_PI - 1e-12
+# |cos(pitch)| floor of the rpy rate map at gimbal lock (the rates are capped, not infinite).
+_GIMBAL_COS = 1e-9
 
 
 def wrap_angle(angle: float) -> float:
@@ -136,23 +138,22 @@ def validate_bounds(bounds) -> np.ndarray:
             raise ValueError(f"{row}: lower {lo}, upper {hi}: no value can satisfy an infinite "
                              "bound of that sign (use -inf lower / +inf upper for 'unbounded')")
         if lo > hi:
-            raise ValueError(f"{row}: lower {lo:g} > upper {hi:g}")
+            raise ValueError(f"{row}: lower {float(lo)} > upper {float(hi)}")
     B.flags.writeable = False
     return B
 
 
-@dataclasses.dataclass(frozen=True)
-class TsrEvaluation:
+class TsrEvaluation(NamedTuple):
     """Intermediate quantities of one displacement evaluation (for Jacobians and inspection)."""
 
-    # (6,) displacement past each bound: translation (m, along T's axes), then rpy (rad).
+    #: (6,) displacement past each bound: translation (m, along T's axes), then rpy (rad).
     displacement: np.ndarray
-    # (3,) p_TE' (m), the displaced position expressed in T.
-    p_TE: np.ndarray
-    # (3,) roll, pitch, yaw of R_TE' (rad), in the representation used for the displacement.
+    #: (x, y, z) of p_TE' (m), the displaced position expressed in T.
+    p_TE: tuple[float, float, float]
+    #: roll, pitch, yaw of R_TE' (rad), in the representation used for the displacement.
     rpy: tuple[float, float, float]
-    # (3,) R_WE * p_EE': from E's origin to E''s origin, expressed in W (m).
-    r_W: np.ndarray
+    #: (4, 4) homogeneous matrix of X_WE that was evaluated.
+    X_WE_matrix: np.ndarray
 
 
 class Tsr:
@@ -179,7 +180,8 @@ class Tsr:
 
         Raises:
             ValueError: bounds of the wrong shape, NaN, or lower > upper (the message names the
-                row, e.g. "bounds row 2 (z): lower 0.1 > upper 0").
+                row, e.g. "bounds row 2 (z): lower 0.1 > upper 0.0"). Infinite translation
+                bounds (-inf lower, +inf upper) are allowed and mean unbounded.
             TypeError: X_WT or X_TE not a RigidTransform.
         """
         self.X_WT = _as_transform(X_WT, "X_WT")
@@ -187,12 +189,12 @@ class Tsr:
         self.bounds = validate_bounds(np.zeros((6, 2)) if bounds is None else bounds)
         self.name = str(name)
         X_TW = self.X_WT.inverse()
-        self._R_TW = X_TW.rotation().matrix()
-        self._p_TW = X_TW.translation()  # p_TW = -R_TW p_WT
-        X_ET = self.X_TE.inverse()  # = X_EE', the offset of E' in E
-        self._R_EEp = X_ET.rotation().matrix()
-        self._p_EEp = X_ET.translation()
-        self._R_EEp_is_identity = bool(np.array_equal(self._R_EEp, np.eye(3)))
+        self._H_TW = X_TW.GetAsMatrix4()
+        self._R_TW_rows = X_TW.rotation().matrix().tolist()
+        X_EEp = self.X_TE.inverse()  # the offset of E' in E
+        self._H_EEp = X_EEp.GetAsMatrix4()
+        self._H_EEp_is_identity = bool(np.array_equal(self._H_EEp, np.eye(4)))
+        self._p_EEp = X_EEp.translation()
         self._p_EEp_is_zero = not self._p_EEp.any()
         lo, hi = self.bounds[:, 0], self.bounds[:, 1]
         free = np.zeros(6, dtype=bool)
@@ -221,8 +223,10 @@ class Tsr:
     # ------------------------------------------------------------------------ properties
     @property
     def bounded(self) -> np.ndarray:
-        """(6,) read-only mask of the constrained rows (False: unbounded translation or an
-        angle row at least 2*pi wide)."""
+        """(6,) read-only mask of the constrained rows.
+
+        False for an unbounded translation row or an angle row at least 2*pi wide.
+        """
         return self._bounded
 
     @property
@@ -240,68 +244,92 @@ class Tsr:
         """X_TE' = X_WT^-1 * X_WE * X_TE^-1."""
         return self.X_WT.InvertAndCompose(X_WE) @ self.X_TE.inverse()
 
-    def evaluate_arrays(self, R_WE: np.ndarray, p_WE: np.ndarray) -> TsrEvaluation:
-        """Displacement and its intermediates from the (3, 3) rotation and (3,) position of E.
+    def evaluate_matrix(self, X_WE_matrix: np.ndarray) -> TsrEvaluation:
+        """Displacement and its intermediates from the (4, 4) homogeneous matrix of X_WE.
 
-        The allocation-free core of :meth:`displacement` (no RigidTransform is built).
+        The lean core of :meth:`displacement` (a few microseconds, no RigidTransform built);
+        ``X_WE_matrix`` is e.g. ``X_WE.GetAsMatrix4()``.
         """
-        if self._p_EEp_is_zero:
-            r_W = np.zeros(3)
-            p_TE = self._R_TW @ p_WE + self._p_TW
-        else:
-            r_W = R_WE @ self._p_EEp
-            p_TE = self._R_TW @ (p_WE + r_W) + self._p_TW
-        out = [0.0] * 6
+        H = self._H_TW @ X_WE_matrix
+        if not self._H_EEp_is_identity:
+            H = H @ self._H_EEp
+        (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H.tolist()
         lo, hi = self._lo, self._hi
-        for i, v in enumerate(p_TE.tolist()):
+        out = [0.0] * 6
+        for i, v in enumerate((x, y, z)):
             if v > hi[i]:
                 out[i] = v - hi[i]
             elif v < lo[i]:
                 out[i] = v - lo[i]
         rpy = (0.0, 0.0, 0.0)
         if self._any_rotation_bounded:
-            R = self._R_TW @ R_WE
-            if not self._R_EEp_is_identity:
-                R = R @ self._R_EEp
-            r, p, y = rpy_from_rotation_matrix(R)
-            d = [angle_band_residual(a, lo[3 + k], hi[3 + k]) for k, a in enumerate((r, p, y))]
-            rpy = (r, p, y)
+            c = math.hypot(r00, r10)
+            pitch = math.atan2(-r20, c)
+            if c < 1e-12:  # gimbal lock (see rpy_from_rotation_matrix)
+                roll, yaw = math.atan2(-r12, r11), 0.0
+            else:
+                roll, yaw = math.atan2(r21, r22), math.atan2(r10, r00)
+            rpy = (roll, pitch, yaw)
+            d = [angle_band_residual(a, lo[3 + k], hi[3 + k]) for k, a in enumerate(rpy)]
             if d[0] or d[1] or d[2]:
                 # The other representation of the same rotation may be closer to the bounds.
-                alt = (r + math.pi, math.pi - p, y + math.pi)
+                alt = (wrap_angle(roll + math.pi), math.pi - pitch, wrap_angle(yaw + math.pi))
                 d_alt = [angle_band_residual(a, lo[3 + k], hi[3 + k])
                          for k, a in enumerate(alt)]
-                if sum(x * x for x in d_alt) < sum(x * x for x in d):
-                    d, rpy = d_alt, (wrap_angle(alt[0]), alt[1], wrap_angle(alt[2]))
-            out[3:] = d
-        return TsrEvaluation(np.array(out), p_TE, rpy, r_W)
+                if (d_alt[0] ** 2 + d_alt[1] ** 2 + d_alt[2] ** 2
+                        < d[0] ** 2 + d[1] ** 2 + d[2] ** 2):
+                    d, rpy = d_alt, alt
+            out[3], out[4], out[5] = d
+        return TsrEvaluation(np.array(out), (x, y, z), rpy, X_WE_matrix)
 
-    def displacement_rate_matrix(self, evaluation: TsrEvaluation) -> np.ndarray:
-        """(6, 6) d(displacement)/dt as a function of E's spatial velocity [w_WE; v_WE] (in W).
+    def displacement_rate_matrix(self, evaluation: TsrEvaluation,
+                                 rows: Sequence[int] = range(6)) -> np.ndarray:
+        """d(displacement)/dt as a linear map of E's spatial velocity [w_WE; v_WE] (in W).
 
-        The translation rows are R_TW * (v_WE + w_WE x r_W) (the velocity of E''s origin,
-        rotated into T); the rotation rows are N(rpy) * R_TW * w_WE with N the rpy rate map
-        (:func:`rpy_rate_matrix`); each row is multiplied by its band slope (0 inside the band,
-        1 outside), so the rows of satisfied bounds are zero.
+        The translation rows are R_TW * (v_WE + w_WE x r_W), the velocity of E''s origin rotated
+        into T (r_W = R_WE * p_EE', from E's origin to E''s); the rotation rows are
+        N(rpy) * R_TW * w_WE with N the rpy rate map (:func:`rpy_rate_matrix`). Each row is
+        multiplied by its band slope (0 inside the band, 1 outside), so the rows of satisfied
+        bounds are zero.
+
+        Args:
+            evaluation: from :meth:`evaluate_matrix` at the pose of interest.
+            rows: the displacement rows wanted, in order (default all six).
+
+        Returns:
+            (len(rows), 6) matrix; columns: angular velocity (3), then translational (3).
         """
-        rate = np.zeros((6, 6))
-        d = evaluation.displacement
-        R_TW = self._R_TW
-        if d[0] or d[1] or d[2]:
-            rate[:3, 3:] = R_TW
-            if not self._p_EEp_is_zero:
-                x, y, z = evaluation.r_W.tolist()
-                # w x r = -[r]x w
-                rate[:3, :3] = R_TW @ np.array([[0.0, z, -y], [-z, 0.0, x], [y, -x, 0.0]])
-            for i in range(3):
-                if not d[i]:
-                    rate[i] = 0.0
-        if d[3] or d[4] or d[5]:
-            rate[3:, :3] = rpy_rate_matrix(*evaluation.rpy) @ R_TW
-            for i in range(3, 6):
-                if not d[i]:
-                    rate[i] = 0.0
-        return rate
+        d = evaluation.displacement.tolist()
+        R = self._R_TW_rows
+        out = []
+        trans_cols = None
+        rot_rows = None
+        for i in rows:
+            if not d[i]:
+                out.append([0.0] * 6)
+            elif i < 3:
+                if trans_cols is None:
+                    if self._p_EEp_is_zero:
+                        trans_cols = [[0.0, 0.0, 0.0] + R[k] for k in range(3)]
+                    else:
+                        rx, ry, rz = (evaluation.X_WE_matrix[:3, :3] @ self._p_EEp).tolist()
+                        # R_TW (w x r) = -R_TW [r]x w
+                        trans_cols = [[-a[1] * rz + a[2] * ry, a[0] * rz - a[2] * rx,
+                                       -a[0] * ry + a[1] * rx] + a for a in R]
+                out.append(trans_cols[i])
+            else:
+                if rot_rows is None:
+                    _, pitch, yaw = evaluation.rpy
+                    sp, cp = math.sin(pitch), math.cos(pitch)
+                    if abs(cp) < _GIMBAL_COS:  # gimbal lock: keep the rates finite
+                        cp = math.copysign(_GIMBAL_COS, cp)
+                    sy, cy = math.sin(yaw), math.cos(yaw)
+                    N = ((cy / cp, sy / cp, 0.0), (-sy, cy, 0.0),
+                         (cy * sp / cp, sy * sp / cp, 1.0))
+                    rot_rows = [[n[0] * R[0][j] + n[1] * R[1][j] + n[2] * R[2][j]
+                                 for j in range(3)] + [0.0, 0.0, 0.0] for n in N]
+                out.append(rot_rows[i - 3])
+        return np.array(out).reshape(len(out), 6)
 
     def displacement(self, X_WE: RigidTransform) -> np.ndarray:
         """(6,) signed amount past each bound (0 inside; free rows always 0).
@@ -309,8 +337,7 @@ class Tsr:
         Rows: x, y, z (m, along T's axes) of p_TE', then roll, pitch, yaw (rad) of R_TE',
         compared modulo 2*pi.
         """
-        M = X_WE.GetAsMatrix34()
-        return self.evaluate_arrays(M[:, :3], M[:, 3]).displacement
+        return self.evaluate_matrix(X_WE.GetAsMatrix4()).displacement
 
     def distance(self, X_WE: RigidTransform) -> float:
         """Euclidean norm of :meth:`displacement` (mixes m and rad, as Berenson's distance does)."""
@@ -402,9 +429,8 @@ class TsrSet:
         """(6 * len,) the members' displacements, stacked in order."""
         if not self.tsrs:
             return np.zeros(0)
-        M = X_WE.GetAsMatrix34()
-        R, p = M[:, :3], M[:, 3]
-        return np.concatenate([t.evaluate_arrays(R, p).displacement for t in self.tsrs])
+        M = X_WE.GetAsMatrix4()
+        return np.concatenate([t.evaluate_matrix(M).displacement for t in self.tsrs])
 
     def distance(self, X_WE: RigidTransform) -> float:
         """Norm of the stacked displacement."""
