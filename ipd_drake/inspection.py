@@ -17,6 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
+
 from ipd_drake.constraints import ManifoldConstraint, is_satisfied
 from ipd_drake.demonstrations import Demonstration, DemonstrationFormatError
 
@@ -36,6 +38,57 @@ class InspectableDomain(Protocol):
         ...
 
 
+class UnannotatedArmDomain:
+    """Domain I (task-agnostic Sawyer poses): no constraint annotations."""
+
+    constraint_ids: tuple[int, ...] = ()
+
+    def constraint_for_set(self, ids):
+        from ipd_drake.constraints import Unconstrained
+
+        if ids:
+            raise ValueError(f"the biased-sampling demonstrations carry no constraint ids: {ids}")
+        return Unconstrained(7)
+
+
+_KINEMATICS = None
+
+
+def sawyer_kinematics():
+    """One shared SawyerKinematics (the robot alone, base at the world origin)."""
+    global _KINEMATICS
+    if _KINEMATICS is None:
+        from ipd_drake.sawyer import SAWYER_ALONE_DIRECTIVES, SawyerKinematics, \
+            build_robot_diagram
+
+        robot = build_robot_diagram(scene_text=SAWYER_ALONE_DIRECTIVES)
+        _KINEMATICS = (robot, SawyerKinematics(robot.plant()))
+    return _KINEMATICS[1]
+
+
+def forward_kinematics_errors(demo: Demonstration) -> dict[str, Any]:
+    """Our FK against the recorded right_hand pose: fk_position_error_mm, _orientation_error_deg.
+
+    Each is {"mean": .., "max": ..} (None when the file has no recorded value, e.g. Domain I's
+    zeroed orientation demonstration). Glue demonstrations record a tool point ~0.137 m along
+    right_hand's z: its offset is estimated and reported as ``recorded_point_offset_m``.
+    """
+    from ipd_drake.importers_sawyer import estimate_recorded_point_offset, fk_errors
+
+    kinematics = sawyer_kinematics()
+    errors = fk_errors(demo, kinematics)
+    out: dict[str, Any] = {}
+    pos = errors["fk_position_error_mm"]
+    if pos.get("mean") is not None and pos["mean"] > 50.0:
+        offset = estimate_recorded_point_offset(demo, kinematics)
+        if offset is not None:
+            errors = fk_errors(demo, kinematics, p_EP=offset)
+            out["recorded_point_offset_m"] = [float(v) for v in np.asarray(offset)]
+    for key in ("fk_position_error_mm", "fk_orientation_error_deg"):
+        out[key] = {"mean": errors[key].get("mean"), "max": errors[key].get("max")}
+    return out
+
+
 def get_domain(name: str):
     """The domain object for a domain name.
 
@@ -48,10 +101,14 @@ def get_domain(name: str):
         from ipd_drake.domains.planar import PlanarDomain
 
         return PlanarDomain()
-    if name in ("pouring", "biased-sampling"):
-        raise NotImplementedError(
-            f"the {name!r} domain is not available yet: its constraints come with the Sawyer "
-            f"work (only 'planar' can be inspected for now)")
+    if name == "pouring":
+        from ipd_drake.domains.pouring import PouringConstraints, PouringConstraintsConfig
+
+        # Inspection judges demonstrations by the definitions the demonstrators worked to.
+        return PouringConstraints(sawyer_kinematics(),
+                                  PouringConstraintsConfig.demonstration_time())
+    if name == "biased-sampling":
+        return UnannotatedArmDomain()
     raise ValueError(f"unknown domain {name!r}; known: {', '.join(DOMAIN_NAMES)}")
 
 
