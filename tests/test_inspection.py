@@ -86,9 +86,8 @@ def test_unknown_constraint_id_names_row_and_field(planar):
 
 def test_get_domain():
     assert isinstance(mut.get_domain("planar"), PlanarDomain)
-    for name in ("pouring", "biased-sampling"):
-        with pytest.raises(NotImplementedError, match="Sawyer"):
-            mut.get_domain(name)
+    assert tuple(mut.get_domain("pouring").constraint_ids) == (1, 2, 3)
+    assert mut.get_domain("biased-sampling").constraint_for_set(()).codim == 0
     with pytest.raises(ValueError, match="unknown domain"):
         mut.get_domain("juggling")
     assert set(mut.DOMAIN_NAMES) == {"planar", "pouring", "biased-sampling"}
