@@ -1,0 +1,142 @@
+"""The pouring task (paper Domain III) as an SMPP problem for IPD-Relaxation.
+
+The Sawyer holds a cup in the pouring workcell (optionally with the narrow-gap obstacle). The
+planning state is the seven arm joints (rad). Constraint sets are combinations of 1 upright,
+2 centred over the receptacle and 3 height (``ipd_drake.domains.pouring``), with their intended
+world-frame meaning. The start is the authors' start configuration; the goal is the
+demonstrated pour pose (the mean of the demonstrations' final configurations, projected onto the
+final constraint set).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Sequence
+
+import numpy as np
+
+from ipd_drake import sawyer
+from ipd_drake.constraints import ManifoldConstraint, Unconstrained
+from ipd_drake.domains.pouring import PouringConstraints, PouringConstraintsConfig
+from ipd_drake.intersection import IntersectionMethod, IntersectionPoint, OmegaOptions
+from ipd_drake.omega_arm import (
+    POURING_OBSTACLE_SCENE_URL,
+    POURING_SCENE_URL,
+    ROBOT_MODEL_INSTANCES,
+    ArmOmegaOptimizer,
+)
+from ipd_drake.primitives import ArmPrimitives, make_arm_primitives
+
+_logger = logging.getLogger(__name__)
+
+DOMAIN_NAME = "pouring"
+
+
+@dataclasses.dataclass
+class PouringProblemConfig:
+    """The pouring problem: scene, constraint definitions, planner primitives."""
+
+    # With the narrow-gap collision object (the paper's "collision object" condition).
+    obstacle: bool = False
+    # Constraint definitions; the planner-side preset with the strict tolerance by default.
+    constraints: PouringConstraintsConfig = dataclasses.field(
+        default_factory=PouringConstraintsConfig.planner_side)
+    # The planner's extension step (rad, joint-space L2); the paper's q-step is 0.35.
+    step_size_rad: float = 0.35
+    # Edge collision-check resolution (rad).
+    edge_step_size_rad: float = 0.05
+    # Omega Optimization formulation: "hard" (constraints exact to tolerance) or "groove".
+    omega_formulation: str = "hard"
+    # Minimum signed distance (m) in the Omega program.
+    omega_collision_bound_m: float = 0.01
+
+    @property
+    def scene_url(self) -> str:
+        return POURING_OBSTACLE_SCENE_URL if self.obstacle else POURING_SCENE_URL
+
+
+class PouringProblem:
+    """Implements ipd_drake.sequencing.SmppProblem for the pouring arm."""
+
+    nq = 7
+
+    def __init__(self, config: PouringProblemConfig | None = None, *,
+                 goal: np.ndarray | None = None):
+        self.config = config or PouringProblemConfig()
+        c = self.config
+        robot = sawyer.build_robot_diagram(scene=c.scene_url)
+        self.checker = sawyer.make_collision_checker(
+            robot, model_instance_names=ROBOT_MODEL_INSTANCES,
+            edge_step_size=c.edge_step_size_rad)
+        self.kinematics = sawyer.SawyerKinematics(self.checker.plant())
+        self.constraints = PouringConstraints(self.kinematics, c.constraints)
+        self.omega = ArmOmegaOptimizer(c.scene_url, self.constraints,
+                                       collision_bound_m=c.omega_collision_bound_m,
+                                       formulation=c.omega_formulation, checker=self.checker)
+        self.lower = np.array(self.kinematics.lower, dtype=float)
+        self.upper = np.array(self.kinematics.upper, dtype=float)
+        self.start = np.array(sawyer.POURING_START_Q, dtype=float)
+        self.goal = None if goal is None else self.kinematics.validate(goal).copy()
+        self._free = self._make_primitives(Unconstrained(self.nq))
+        self._primitives: dict[int, ArmPrimitives] = {}
+
+    def _make_primitives(self, constraint: ManifoldConstraint) -> ArmPrimitives:
+        return make_arm_primitives(self.checker, self.kinematics, constraint,
+                                   step_size=self.config.step_size_rad)
+
+    def primitives_for(self, constraint: ManifoldConstraint) -> ArmPrimitives:
+        key = id(constraint)
+        if key not in self._primitives:
+            self._primitives[key] = self._make_primitives(constraint)
+        return self._primitives[key]
+
+    # ------------------------------------------------------------------ SmppProblem
+    def constraint_for_set(self, ids: Sequence[int]) -> ManifoldConstraint:
+        return self.constraints.constraint_for_set(tuple(ids))
+
+    def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.lower, self.upper)
+
+    def distance(self, q: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        return self._free.distance_fn(q, Q)
+
+    def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:
+        return self._free.steer_fn(q_from, q_to, step)
+
+    def project(self, q: np.ndarray, constraint: ManifoldConstraint) -> np.ndarray | None:
+        if constraint.codim == 0:
+            return q
+        return self.primitives_for(constraint).project_fn(q)
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        return self._free.is_valid_fn(q)
+
+    def is_edge_valid(self, q1: np.ndarray, q2: np.ndarray) -> bool:
+        return self._free.is_edge_valid_fn(q1, q2)
+
+    def intersection_point(self, ids: Sequence[int], candidate: np.ndarray, *,
+                           method: IntersectionMethod,
+                           options: OmegaOptions) -> IntersectionPoint:
+        return self.omega.intersection_point(ids, candidate, method=method, options=options)
+
+    # ------------------------------------------------------------------ feature map
+    def to_features(self, Q: np.ndarray) -> np.ndarray:
+        """Keyframe features are the joint angles themselves (rad; KDE bandwidth in rad)."""
+        return np.asarray(Q, dtype=float)
+
+    def from_features(self, F: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(F, dtype=float), self.lower, self.upper)
+
+    # ------------------------------------------------------------------ goal
+    def goal_from_demonstrations(self, final_configurations: np.ndarray,
+                                 final_set: Sequence[int]) -> np.ndarray:
+        """The demonstrated pour pose: the mean final configuration projected onto the set."""
+        q = np.clip(np.mean(np.atleast_2d(final_configurations), axis=0), self.lower,
+                    self.upper)
+        constraint = self.constraint_for_set(final_set)
+        projected = self.project(q, constraint) if constraint.codim else q
+        if projected is None or not self.is_valid(projected):
+            raise ValueError(f"the demonstrations' mean final configuration cannot be made "
+                             f"valid on the final constraint set {tuple(final_set)}")
+        return projected
