@@ -24,7 +24,7 @@ from ipd_drake.constraints import ManifoldConstraint
 from ipd_drake.intersection import IntersectionMethod, IntersectionPoint, OmegaOptions
 from ipd_drake.keyframes import KeyframeModel
 from ipd_drake.planning.cbirrt import CbirrtOptions, PlanResult, cbirrt
-from ipd_drake.planning.smoothing import shortcut_smooth
+from ipd_drake.planning.smoothing import densify_on_manifold, shortcut_smooth
 
 _logger = logging.getLogger(__name__)
 
@@ -74,6 +74,9 @@ class SequencingOptions:
     # Shortcut-smoothing budget per segment: iterations and seconds (0 disables smoothing).
     smoothing_iterations: int = 40
     smoothing_time_s: float = 0.05
+    # After smoothing, insert projected points so waypoints are at most this far apart
+    # (configuration-metric units); None keeps the planner's waypoints only.
+    densify_step: float | None = None
 
 
 @dataclasses.dataclass
@@ -149,6 +152,10 @@ def plan_segment(problem: SmppProblem, q_start: np.ndarray, q_goal: np.ndarray,
             max_iterations=options.smoothing_iterations, max_time_s=options.smoothing_time_s,
             rng=rng)
         path = smoothed.path
+    if result.success and options.densify_step is not None:
+        path = densify_on_manifold(path, distance_fn=problem.distance, steer_fn=problem.steer,
+                                   project_fn=project_fn, is_edge_valid_fn=problem.is_edge_valid,
+                                   max_step=options.densify_step).path
     return result, path
 
 

@@ -134,3 +134,72 @@ def shortcut_smooth(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: Stee
     _logger.debug(f"shortcut_smooth: {num_shortcuts} shortcuts in {iterations} iterations, "
                   f"length {length_before:.4g} -> {length_after:.4g}, {elapsed * 1e3:.1f} ms")
     return SmoothingResult(path, iterations, length_before, length_after, elapsed, num_shortcuts)
+
+
+@dataclasses.dataclass
+class DensifyResult:
+    """Outcome of :func:`densify_on_manifold`."""
+
+    # (M', nq) the path with projected points inserted; input rows kept bitwise.
+    path: np.ndarray
+    # Points inserted.
+    num_inserted: int
+    # Inserted points left unprojected (projection failed or travelled too far; e.g. next to
+    # an off-manifold root).
+    num_unprojected: int
+    # Edges kept as they were because a densified piece was not collision-free.
+    num_edges_kept: int
+
+
+def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: SteerFn,
+                        project_fn: ProjectFn, is_edge_valid_fn: EdgeValidFn,
+                        max_step: float) -> DensifyResult:
+    """Inserts projected points so that consecutive waypoints are at most ``max_step`` apart.
+
+    A planner's waypoints lie on the manifold but the straight edges between them leave it (the
+    chord of a curved manifold, or of the boundary of an inequality band). Interpolated points
+    projected back onto the manifold shrink that deviation quadratically with the spacing, so
+    the trajectory as executed (densely interpolated) adheres to the constraints.
+
+    Each interpolated point (``steer_fn`` from the edge's start by k / n of its length) is
+    projected; when projection fails or moves it farther than ``max_step`` (next to an
+    off-manifold root) the interpolated point itself is kept. A densified edge whose pieces are
+    not all valid (``is_edge_valid_fn``) is left as it was.
+
+    Args:
+        path: (M, nq) waypoints.
+        distance_fn, steer_fn, project_fn, is_edge_valid_fn: the planner's callables.
+        max_step: largest spacing of the output (metric units).
+    """
+    path = np.asarray(path, dtype=float)
+    if not max_step > 0:
+        raise ValueError(f"max_step must be positive, got {max_step!r}")
+    if path.ndim != 2 or path.shape[0] < 2:
+        return DensifyResult(path.copy(), 0, 0, 0)
+    out = [path[0]]
+    inserted = unprojected = kept = 0
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        d = float(distance_fn(a, b[None, :])[0])
+        n = int(np.ceil(d / max_step))
+        if n <= 1:
+            out.append(b)
+            continue
+        piece, prev, ok, raw = [], a, True, 0
+        for k in range(1, n):
+            q = np.asarray(steer_fn(a, b, d * k / n), dtype=float)
+            p = project_fn(q)
+            if p is None or float(distance_fn(q, np.asarray(p)[None, :])[0]) > max_step:
+                p, raw = q, raw + 1
+            if not is_edge_valid_fn(prev, p):
+                ok = False
+                break
+            piece.append(np.asarray(p, dtype=float))
+            prev = piece[-1]
+        if ok and is_edge_valid_fn(prev, b):
+            out.extend(piece)
+            inserted += len(piece)
+            unprojected += raw
+        else:
+            kept += 1
+        out.append(b)
+    return DensifyResult(np.vstack(out), inserted, unprojected, kept)
