@@ -51,9 +51,9 @@ def test_build_parser_has_groups():
     assert args.func is mut.cmd_demos_inspect
     assert args.paths == ["x.json"] and not args.json and args.tolerance_scale == 1.0
     # A later subcommand plugs in the same way.
-    report = mut.add_command(subparsers[""], "report", lambda args: 0, "make a report")
+    report = mut.add_command(subparsers[""], "example", lambda args: 0, "an example")
     assert isinstance(report, argparse.ArgumentParser)
-    assert parser.parse_args(["report"]).func(None) == 0
+    assert parser.parse_args(["example"]).func(None) == 0
 
 
 def test_inspect_table(demo_file, capsys):
@@ -92,7 +92,7 @@ def test_bad_file_is_an_error_without_traceback(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, match", [
     (["demos", "inspect", "/no/such/demo.json", "--domain", "planar"], "no such file"),
-    (["demos", "inspect", ".", "--domain", "pouring"], "Sawyer"),
+    (["demos", "inspect", "/no/such/folder", "--domain", "pouring"], "no such"),
 ])
 def test_other_input_errors(argv, match, capsys):
     assert mut.main(argv) == 2
