@@ -38,3 +38,22 @@ def test_domain2_planar_notebook_runs(tmp_path, monkeypatch):
     outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                       for o in c.get("outputs", []))
     assert "success: True" in outputs
+
+
+def _run_notebook(name, monkeypatch):
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    path = Path(__file__).resolve().parents[1] / "notebooks" / name
+    monkeypatch.setenv("IPD_DRAKE_NOTEBOOK_SHORT", "1")
+    nb = nbformat.read(path, as_version=4)
+    client = nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
+                                     resources={"metadata": {"path": str(path.parent)}})
+    client.execute()
+    return "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
+                   for o in c.get("outputs", []))
+
+
+@pytest.mark.notebook
+def test_domain3_pouring_notebook_runs(monkeypatch):
+    outputs = _run_notebook("domain3_pouring.ipynb", monkeypatch)
+    assert "static replay" in outputs

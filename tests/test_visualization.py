@@ -68,3 +68,17 @@ def test_bad_path_is_rejected(meshcat):
         mut.publish_joint_path(meshcat, path=np.full((3, 7), np.nan))
     with pytest.raises(ValueError, match="columns"):
         mut.publish_joint_path(meshcat, path=np.zeros((3, 5)))
+
+
+def test_demo_pouring_writes_a_replay_that_renders(tmp_path, capsys):
+    from ipd_drake.cli import main
+
+    assert main(["demo", "pouring", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "success: True" in out and "A2F" in out
+    html = tmp_path / "out" / "pouring_replay.html"
+    assert html.exists() and html.stat().st_size > 100_000
+    image = screenshot(html, tmp_path / "pouring.png", tmp_path / "chromium")
+    rgb = image[..., :3]
+    red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
+    assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"

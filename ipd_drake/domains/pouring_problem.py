@@ -132,8 +132,11 @@ class PouringProblem:
     def goal_from_demonstrations(self, final_configurations: np.ndarray,
                                  final_set: Sequence[int]) -> np.ndarray:
         """The demonstrated pour pose: the mean final configuration projected onto the set."""
-        q = np.clip(np.mean(np.atleast_2d(final_configurations), axis=0), self.lower,
-                    self.upper)
+        finals = np.atleast_2d(np.asarray(final_configurations, dtype=float))
+        if finals.shape[1] != self.nq or not np.isfinite(finals).all():
+            raise ValueError(f"final configurations must be finite (N, {self.nq}) joint "
+                             f"angles; got shape {finals.shape}")
+        q = np.clip(finals.mean(axis=0), self.lower, self.upper)
         constraint = self.constraint_for_set(final_set)
         projected = self.project(q, constraint) if constraint.codim else q
         if projected is None or not self.is_valid(projected):
