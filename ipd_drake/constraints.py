@@ -151,6 +151,9 @@ class ProjectionOptions:
     # Give up when the configuration moves farther than this from the start (configuration
     # units); inf = no limit. CBiRRT2 rejects projections that travel far from the sample.
     max_travel: float = float("inf")
+    # Outside [lower, upper]: False clips the iterate to the box (default); True gives up, as
+    # the authors' projection did at joint limits.
+    reject_outside_box: bool = False
 
 
 @dataclasses.dataclass
@@ -222,8 +225,12 @@ def project(q0: np.ndarray, constraint: ManifoldConstraint, *,
         if wrap is not None:
             q = wrap(q)
         if lower is not None or upper is not None:
-            q = np.clip(q, lower if lower is not None else -np.inf,
-                        upper if upper is not None else np.inf)
+            lo = lower if lower is not None else -np.inf
+            hi = upper if upper is not None else np.inf
+            if options.reject_outside_box and ((q < lo).any() or (q > hi).any()):
+                return ProjectionResult(False, q, it + 1, normalized_violation(constraint, q),
+                                        "left the box (joint limits)")
+            q = np.clip(q, lo, hi)
         if options.max_travel < np.inf and np.linalg.norm(q - q0) > options.max_travel:
             return ProjectionResult(False, q, it + 1, normalized_violation(constraint, q),
                                     "moved farther than max_travel")

@@ -236,6 +236,8 @@ class ProjectionPreset:
     max_step_rad: float = 1.0
     # Give up when the iterate is farther than this from the candidate (rad, 2-norm).
     max_travel_rad: float = math.inf
+    # Give up when an iterate leaves the joint limits (the authors did) instead of clipping.
+    reject_at_limits: bool = False
 
 
 #: Named projection presets.
@@ -255,7 +257,7 @@ PROJECTION_PRESETS = {
     "default": ProjectionPreset(tolerance=1e-3, max_iterations=100),
     "protocol": ProjectionPreset(tolerance=0.1, max_iterations=500),
     "paper": ProjectionPreset(tolerance=0.1, max_iterations=500, damping=0.5625,
-                              max_step_rad=0.1, max_travel_rad=2.0),
+                              max_step_rad=0.1, max_travel_rad=2.0, reject_at_limits=True),
 }
 
 
@@ -273,6 +275,8 @@ class SamplingStudyOptions:
     max_step_rad: float = PROJECTION_PRESETS["default"].max_step_rad
     # Give up a candidate whose iterate moves farther than this from it (rad); inf = never.
     max_travel_rad: float = PROJECTION_PRESETS["default"].max_travel_rad
+    # Give up a candidate whose iterate leaves the joint limits (True) instead of clipping it.
+    reject_at_limits: bool = PROJECTION_PRESETS["default"].reject_at_limits
     # KDE bandwidth on the joint angles (rad); the authors used 0.1 here.
     bandwidth: float = PAPER_BANDWIDTH
     # Candidates drawn per batch (draws are vectorised; the count of projected candidates stops
@@ -312,7 +316,8 @@ class SamplingStudyOptions:
         """The :class:`ProjectionOptions` (tolerance_scale 1: the constraint has the tolerance)."""
         return ProjectionOptions(tolerance_scale=1.0, max_iterations=int(self.max_iterations),
                                  damping=float(self.damping), max_step=float(self.max_step_rad),
-                                 max_travel=float(self.max_travel_rad))
+                                 max_travel=float(self.max_travel_rad),
+                                 reject_outside_box=bool(self.reject_at_limits))
 
 
 # --------------------------------------------------------------------------- demonstrations
