@@ -6,7 +6,11 @@ Subcommands (``ipd-drake <group> <command> ...``)::
     ipd-drake demo planar [--demos PATH] [--ip-method OO] [--sampling biased] [--out DIR]
     ipd-drake evaluate planar [--demos PATH] [--participants P ...] [--trials N]
         [--sampling biased uniform] [--ip-method KF CO OO] [--segment-time-limit S]
-        [--seed S] [--out DIR]
+        [--seed S] [--out DIR] [--workers K | --scheduler tcp://HOST:PORT] [--resume]
+        [--overwrite] [--trial-time-budget S]
+    ipd-drake report DIR [--out DIR]
+    ipd-drake evaluate biased-sampling --task orientation|glue [--demos PATH] [--points N]
+        [--bias F ...] [--projection default|protocol] [--seed S] [--out DIR]
 
 Adding a subcommand: in :func:`build_parser`, take the ``_SubParsersAction`` of its group from
 the returned dict (``""`` is the top level, e.g. for ``report``; add a group such as ``demo`` or
@@ -71,6 +75,11 @@ def cmd_demos_inspect(args: argparse.Namespace) -> int:
     results = [inspect_demonstration(demo, domain_obj, file=file,
                                      tolerance_scale=args.tolerance_scale)
                for file, demo in loaded]
+    if args.domain in ("pouring", "biased-sampling"):
+        from ipd_drake.inspection import forward_kinematics_errors
+
+        for result, (_, demo) in zip(results, loaded, strict=True):
+            result.update(forward_kinematics_errors(demo))
     if args.json:
         print(json.dumps(results, indent=2, allow_nan=False))
     else:
@@ -136,17 +145,62 @@ def cmd_demo_planar(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- evaluate planar
-def cmd_evaluate_planar(args: argparse.Namespace) -> int:
-    """``evaluate planar``: the paper's Table II conditions, trials.csv and summaries."""
-    from tqdm import tqdm
+def add_batch_arguments(parser: argparse.ArgumentParser, *, default_budget_s: float) -> None:
+    """The batch-engine flags every ``evaluate`` command shares (see :mod:`ipd_drake.batch`)."""
+    g = parser.add_argument_group("batch engine")
+    g.add_argument("--workers", type=int, default=None, metavar="K",
+                   help="local worker processes (default: one per available CPU; 0 runs the "
+                        "trials in this process, without crash isolation or time budget)")
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the trials on this Dask scheduler's workers instead (needs "
+                        "ipd_drake[dask]; start workers with --nthreads 1)")
+    g.add_argument("--resume", action="store_true",
+                   help="continue the batch stored in --out: skip its finished trials")
+    g.add_argument("--overwrite", action="store_true",
+                   help="discard a batch stored in --out and start again")
+    g.add_argument("--trial-time-budget", type=_positive_float, default=default_budget_s,
+                   metavar="S", help="wall-clock budget of one trial in s; a trial over it "
+                                     f"is recorded as a timeout failure ({default_budget_s:g})")
 
-    from ipd_drake import metrics
+
+def run_batch_command(args: argparse.Namespace, task, keys, *, desc: str):
+    """Runs a batch for an ``evaluate`` command: store in ``args.out``, progress bar, report.
+
+    Returns:
+        ``(result, exit_code)``: the :class:`ipd_drake.batch.BatchResult` (None when
+        interrupted) and 0, or 130 after Ctrl-C (finished trials are kept; ``--resume``).
+    """
+    from ipd_drake import batch
+    from ipd_drake.report import write_report
+
+    if args.scheduler and args.workers is not None:
+        raise ValueError("--workers and --scheduler exclude each other")
+    out = Path(args.out)
+    try:
+        with batch.TqdmProgress(desc) as progress:
+            result = batch.evaluate(task, keys, out_dir=out, workers=args.workers,
+                                    scheduler=args.scheduler, resume=args.resume,
+                                    overwrite=args.overwrite,
+                                    time_budget_s=args.trial_time_budget, progress=progress)
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished trials are in {out / batch.STORE_FILE}; run the same "
+              "command with --resume to continue", file=sys.stderr)
+        return None, 130
+    counts = ", ".join(f"{n} {k}" for k, n in result.counts.items() if n)
+    print(f"{result.ran} trial(s) run, {result.skipped} already finished, {result.planned} "
+          f"planned ({counts}) in {result.elapsed_s:.1f} s")
+    files = write_report(out)
+    print(f"wrote {result.trials_csv}, " + ", ".join(str(f) for f in files))
+    return result, 0
+
+
+def cmd_evaluate_planar(args: argparse.Namespace) -> int:
+    """``evaluate planar``: the paper's Table II conditions, trials.csv, summaries and plots."""
     from ipd_drake.experiments import (
+        PlanarBatchTask,
         PlanarEvaluationConfig,
         load_planar_participants,
-        run_planar_batch,
-        write_table_atomically,
-        write_text_atomically,
+        trial_keys,
     )
 
     config = PlanarEvaluationConfig(
@@ -155,34 +209,163 @@ def cmd_evaluate_planar(args: argparse.Namespace) -> int:
         segment_time_limit_s=args.segment_time_limit, seed=args.seed, out=args.out)
     config.validate()
     by_participant = load_planar_participants(config)
-    total = (len(by_participant) * len(config.samplings) * len(config.ip_methods)
-             * config.trials)
-    counts = {"ok": 0, "failed": 0}
-    with tqdm(total=total, desc="planar trials", unit="trial") as bar:
-        def progress(row):
-            counts["ok" if row["success"] else "failed"] += 1
-            bar.set_postfix(counts)
-            bar.update(1)
-        trials = run_planar_batch(by_participant, samplings=config.samplings,
-                                  ip_methods=config.ip_methods, trials=config.trials,
-                                  base_seed=config.seed,
-                                  segment_time_limit_s=config.segment_time_limit_s,
-                                  progress=progress)
-    out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
-    write_table_atomically(trials, out / "trials.csv")
-    summary = metrics.summarize(trials)
-    write_table_atomically(summary, out / "summary.csv")
-    _, markdown = metrics.format_paper_table(summary)
-    write_text_atomically(
-        "# Planar domain (paper Table II layout)\n\n"
-        f"Demonstrations: {config.demos or 'built-in synthetic'}; participants: "
-        f"{', '.join(by_participant)}; {config.trials} trials per participant and condition; "
-        f"seed {config.seed}. Path length in px (xy); metrics over successful trials.\n\n"
-        + markdown + "\n", out / "summary.md")
-    print(markdown)
-    print(f"wrote {out / 'trials.csv'}, {out / 'summary.csv'}, {out / 'summary.md'}")
+    task = PlanarBatchTask.create(by_participant, base_seed=config.seed,
+                                  segment_time_limit_s=config.segment_time_limit_s)
+    keys = trial_keys(list(by_participant), samplings=config.samplings,
+                      ip_methods=config.ip_methods, trials=config.trials)
+    result, code = run_batch_command(args, task, keys, desc="planar trials")
+    if result is not None:
+        print((Path(config.out) / "summary.md").read_text(encoding="utf-8"))
+    return code
+
+
+# --------------------------------------------------------------------------- report
+def cmd_report(args: argparse.Namespace) -> int:
+    """``report DIR``: summary tables (paper layout, Markdown and CSV) and PNG plots."""
+    from ipd_drake.report import write_report
+
+    files = write_report(args.directory, out_dir=args.out)
+    for f in files:
+        print(f)
     return 0
+
+
+# -------------------------------------------------------------------- evaluate biased-sampling
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
+    return value
+
+
+def cmd_evaluate_biased_sampling(args: argparse.Namespace) -> int:
+    """``evaluate biased-sampling``: the paper's Domain I (Fig. 6), sampling.csv and .png."""
+    from tqdm import tqdm
+
+    from ipd_drake import sampling_study as study
+
+    overrides = {"check_collisions": args.check_collisions, "time_limit_s": args.time_limit}
+    if args.tolerance is not None:
+        overrides["tolerance"] = args.tolerance
+    if args.max_iterations is not None:
+        overrides["max_iterations"] = args.max_iterations
+    options = study.SamplingStudyOptions.from_preset(args.projection, **overrides)
+    options.validate()
+    if args.points < 1:
+        raise ValueError(f"--points must be >= 1, got {args.points}")
+    task = study.normalize_task(args.task)
+    demos = study.load_domain1_demonstrations(task, args.demos, seed=args.seed)
+    source = args.demos or f"synthetic (seed {args.seed})"
+    short_source = Path(args.demos).name if args.demos else source
+    if args.repeats < 1:
+        raise ValueError(f"--repeats must be >= 1, got {args.repeats}")
+    with tqdm(total=args.points * len(args.bias) * args.repeats,
+              desc=f"{task} compliant points",
+              unit="pt") as bar:
+        table = study.run_sampling_study(task, demos, points=args.points,
+                                         bias_fractions=args.bias, seed=args.seed,
+                                         repeats=args.repeats, options=options,
+                                         progress=bar.update)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = study.write_table_atomically(table, out / "sampling.csv")
+    published = None
+    if args.demos and Path(args.demos).is_dir() \
+            and (Path(args.demos) / "published_results.json").is_file():
+        published = {task: study.load_published_results(Path(args.demos)
+                                                        / "published_results.json")}
+    png = study.plot_sampling_study(
+        table, out / "sampling.png", published=published,
+        title=f"Domain I, {task}: {args.points} compliant points; demonstrations: "
+              f"{short_source}")
+    print(f"demonstrations: {len(demos)} from {source}; projection {args.projection}: "
+          f"tolerance {options.tolerance:g}, at most {options.max_iterations} iterations, "
+          f"damping {options.damping:g}, step <= {options.max_step_rad:g} rad, travel <= "
+          f"{options.max_travel_rad:g} rad; collision checks "
+          f"{'on' if options.check_collisions else 'off'}")
+    print(study.format_table(table))
+    ratios = study.speedup_ratios(table)
+    for f in (0.2, 1.0):
+        match = [r for g, r in ratios.items() if abs(g - f) < 1e-9]
+        if match:
+            print(f"speed-up 0 % -> {100 * f:.0f} % bias: {match[0]:.2f}x")
+    print(f"wrote {csv}, {png}")
+    return 0
+
+
+# --------------------------------------------------------------------------- demo pouring
+def cmd_demo_pouring(args: argparse.Namespace) -> int:
+    """``demo pouring``: demos -> keyframe model -> one IPD-Relaxation plan -> Meshcat replay."""
+    import time
+
+    import numpy as np
+
+    from ipd_drake.domains.pouring_problem import PouringProblem, PouringProblemConfig
+    from ipd_drake.experiments_pouring import (
+        PouringEvaluationConfig,
+        evaluate_pouring_plan,
+        find_pouring_reference,
+        fit_pouring_model,
+        load_pouring_participants,
+        pouring_goal,
+        pouring_planner_options,
+    )
+    from ipd_drake.keyframes import format_sequence
+    from ipd_drake.sequencing import plan_ipd_relaxation
+    from ipd_drake.visualization import export_static_html, make_meshcat, show_pouring_result
+
+    config = PouringEvaluationConfig(demos=args.demos or "", seed=args.seed,
+                                     synthetic_participants=1,
+                                     synthetic_demos_per_participant=args.num_demos,
+                                     participants=[args.participant] if args.participant else [])
+    by_participant = load_pouring_participants(config)
+    participant, demos = next(iter(by_participant.items()))
+    problem = PouringProblem(PouringProblemConfig(obstacle=args.obstacle))
+    model = fit_pouring_model(demos, problem)
+    problem.goal = pouring_goal(problem, demos, model)
+    options = dataclasses.replace(pouring_planner_options(), method=args.ip_method,
+                                  sampling=args.sampling)
+    plan = plan_ipd_relaxation(problem, model, options=options,
+                               rng=np.random.default_rng(args.seed))
+    row = evaluate_pouring_plan(plan, problem, find_pouring_reference(by_participant, problem))
+    source = args.demos or f"synthetic (seed {args.seed})"
+    print(f"demonstrations: {len(demos)} from {source}, participant {participant}")
+    print(f"scene: {problem.config.scene_url}")
+    print(f"constraint sequence: {format_sequence(model.constraint_sequence)}")
+    for ip in plan.intersection_points:
+        print(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
+              f"{ip.violation:.3g} x tolerance, {1e3 * ip.solve_time_s:.1f} ms")
+    print(f"success: {row['success']}" + (f" ({row['failure_reason']})"
+                                           if row["failure_reason"] else ""))
+    if plan.success:
+        print(f"path length: {row['path_length']:.2f} rad (joint space), "
+              f"{row['path_length_task_m']:.2f} m (right_hand)")
+        print(f"A2S: {row['a2s']:.1f}   A2F: {100 * row['a2f']:.2f} % (strict tolerance)")
+    print(f"planning time: {row['planning_time_s']:.2f} s")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    meshcat = make_meshcat()
+    if plan.success:
+        c = problem.config.constraints
+        keyframes = np.vstack([t.samples for t in model.transitions])
+        show_pouring_result(meshcat, scene=problem.config.scene_url, path=plan.path,
+                            kinematics=problem.kinematics, receptacle_xy=c.receptacle_xy_m,
+                            centring_half_width_m=c.centring_bound_m,
+                            min_height_m=c.min_height_m, keyframe_q=keyframes,
+                            intersection_q=np.array([p.q for p in plan.intersection_points]))
+        html = export_static_html(meshcat, out / "pouring_replay.html")
+        print(f"replay: {html} (opens in a browser without a server)")
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop")
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return 0 if row["success"] else 1
 
 
 # --------------------------------------------------------------------------- parser
@@ -243,6 +426,21 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/demo_planar", help="output folder for the PNG")
 
+    p = add_command(demo, "pouring", cmd_demo_pouring,
+                    "the pouring task (paper Domain III): plan, print, write a static Meshcat "
+                    "replay")
+    p.add_argument("--demos", metavar="PATH", help="real demonstrations (a folder of "
+                   "participant folders or of files) instead of synthetic ones")
+    p.add_argument("--participant", help="which participant of --demos (default: the first)")
+    p.add_argument("--num-demos", type=int, default=3, help="synthetic demonstrations (3)")
+    p.add_argument("--obstacle", action="store_true", help="add the narrow-gap obstacle")
+    p.add_argument("--ip-method", default="OO", choices=["KF", "CO", "OO"])
+    p.add_argument("--sampling", default="biased", choices=["biased", "uniform"])
+    p.add_argument("--meshcat", action="store_true",
+                   help="also serve the scene live on localhost until Ctrl-C")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/demo_pouring", help="output folder for the replay")
+
     evaluate = add_group(top, "evaluate", "batch evaluations laid out like the paper's tables")
     subparsers["evaluate"] = evaluate
     e = add_command(evaluate, "planar", cmd_evaluate_planar,
@@ -258,7 +456,42 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     e.add_argument("--segment-time-limit", type=_positive_float, default=60.0, metavar="S",
                    help="per-segment planning time limit in s (the paper's 60)")
     e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--out", default="out/evaluate_planar")
+    e.add_argument("--out", default="out/evaluate_planar",
+                   help="output folder: trials.db (the trial store), trials.csv, summaries, plots")
+    add_batch_arguments(e, default_budget_s=600.0)
+
+    r = add_command(top, "report", cmd_report,
+                    "summary tables in the paper's layout (Markdown, CSV) and PNG plots of a "
+                    "batch's output folder, beside the paper's numbers where published")
+    r.add_argument("directory", metavar="DIR",
+                   help="an evaluate command's --out folder (trials.db or trials.csv)")
+    r.add_argument("--out", metavar="DIR", help="write the report here (default: DIR)")
+    b = add_command(subparsers["evaluate"], "biased-sampling", cmd_evaluate_biased_sampling,
+                    "the paper's Domain I: seconds to N compliant points vs the fraction of "
+                    "candidates drawn from a KDE of demonstrations (sampling.csv, sampling.png)")
+    b.add_argument("--task", required=True, choices=["orientation", "glue"])
+    b.add_argument("--demos", metavar="PATH", help="Domain I demonstrations (a file, a folder, "
+                   "or a folder of subject_* folders); default: built-in synthetic ones")
+    b.add_argument("--points", type=int, default=1000, help="compliant points per level (1000)")
+    b.add_argument("--bias", type=_fraction, nargs="+", default=[0.0, 0.2, 0.5, 1.0],
+                   metavar="F", help="fractions of candidates from the KDE (0 0.2 0.5 1)")
+    b.add_argument("--projection", choices=["default", "protocol", "paper"],
+                   default="default",
+                   help="default: tolerance 1e-3, 100 iterations; protocol: the paper's 0.1 "
+                        "and 500; paper: protocol + the authors' damping, 0.1 rad steps and "
+                        "2 rad travel limit")
+    b.add_argument("--tolerance", type=_positive_float, default=None, metavar="TOL",
+                   help="override the preset's tolerance per TSR row (m / rad)")
+    b.add_argument("--max-iterations", type=int, default=None, metavar="N",
+                   help="override the preset's projection iteration limit")
+    b.add_argument("--check-collisions", action="store_true",
+                   help="also require collision-free points (self and ground; off by default)")
+    b.add_argument("--time-limit", type=_positive_float, default=1000.0, metavar="S",
+                   help="stop a level after S seconds (the paper's cap: 1000)")
+    b.add_argument("--repeats", type=int, default=1, metavar="R",
+                   help="runs per level, interleaved; the table reports the median seconds (1)")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--out", default="out/evaluate_biased_sampling")
     return parser, subparsers
 
 

@@ -8,6 +8,7 @@ trial's result does not depend on which other trials run, or in which order.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import logging
 import math
 import zlib
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ipd_drake import metrics
+from ipd_drake import batch, metrics
 from ipd_drake.demonstrations import Demonstration
 from ipd_drake.domains.planar import PlanarDomain, world_to_screen
 from ipd_drake.domains.planar_problem import PlanarProblem
@@ -36,6 +37,10 @@ IP_METHODS = ("KF", "CO", "OO")
 PLANAR_SEGMENT_TIME_LIMIT_S = 60.0
 # The authors' gold demonstration for Adherence to Style (participant 1).
 PLANAR_GOLD_DEMO_PREFIX = "9c190ce8"
+# Smoothing budget per segment (s). The 10 shortcut attempts take ~2 ms (up to ~16 ms seen on
+# an idle machine): a tighter budget (it was 20 ms) is hit on a loaded machine, stopping
+# smoothing by the clock and making a seed's plan, and trials.csv, depend on the load.
+PLANAR_SMOOTHING_TIME_LIMIT_S = 1.0
 # A2S sums DTW costs over matched points, so it depends on point spacing: our paths are
 # resampled to at most this xy spacing (px), about the authors' stored trajectories' 2.4 px.
 A2S_RESAMPLE_STEP_PX = 2.5
@@ -60,17 +65,19 @@ class TrialKey:
         return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
-def planar_planner_options(segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S
+def planar_planner_options(segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S, *,
+                           smoothing_time_s: float = PLANAR_SMOOTHING_TIME_LIMIT_S
                            ) -> SequencingOptions:
     """Planner settings for Domain II: 10 px steps (the paper), 5000 iterations per segment.
 
-    Smoothing is light (10 shortcut attempts, at most 20 ms per segment): the planar segments
-    are nearly straight already.
+    Smoothing is light (10 shortcut attempts, at most ``smoothing_time_s`` per segment): the
+    planar segments are nearly straight already. The default budget is generous so that
+    smoothing stops by its iteration count, not by the clock (same seed, same plan).
     """
     return SequencingOptions(
         planner=CbirrtOptions(step_size=10.0, max_iterations=5000,
                               max_time_s=segment_time_limit_s, connection_tolerance=5.0),
-        uniform_fraction=0.1, smoothing_iterations=10, smoothing_time_s=0.02)
+        uniform_fraction=0.1, smoothing_iterations=10, smoothing_time_s=smoothing_time_s)
 
 
 def fit_planar_model(demos: Sequence[Demonstration], domain: PlanarDomain,
@@ -152,13 +159,95 @@ def trial_keys(participants: Sequence[str], *, samplings: Sequence[str],
             for m in ip_methods for t in range(trials)]
 
 
+# Default wall-clock budget of one planar trial in batch evaluation (s): five segments at the
+# paper's 60 s limit, the intersection points and the metrics fit well inside it.
+PLANAR_TRIAL_TIME_BUDGET_S = 600.0
+
+
+def _array_digest(h, a) -> None:
+    a = np.ascontiguousarray(a)
+    h.update(f"{a.dtype.str}{a.shape}".encode())
+    h.update(a.tobytes())
+
+
+def _demo_digest(demo: Demonstration) -> str:
+    """SHA-256 of a demonstration's data (times, configurations, constraint labels)."""
+    h = hashlib.sha256()
+    _array_digest(h, demo.times)
+    _array_digest(h, demo.configurations)
+    h.update(repr(demo.active_constraints).encode())
+    return h.hexdigest()
+
+
+@dataclasses.dataclass
+class PlanarBatchTask:
+    """The planar domain's trials for the batch engine (a :class:`ipd_drake.batch.BatchTask`).
+
+    Picklable: it carries the demonstrations, and :meth:`setup` fits one keyframe model per
+    participant once per worker process. Keys are :class:`TrialKey`; rows have the
+    :data:`TRIAL_COLUMNS`.
+    """
+
+    # Demonstrations per participant id.
+    demos_by_participant: dict[str, list[Demonstration]]
+    # (M, >= 2) A2S reference rows.
+    reference: np.ndarray
+    # Planner settings (method and sampling are set per trial from its key).
+    options: SequencingOptions
+    # The batch seed; every trial's seed derives from it and the trial key.
+    base_seed: int = 0
+
+    columns = tuple(TRIAL_COLUMNS)
+
+    @classmethod
+    def create(cls, demos_by_participant: dict[str, list[Demonstration]], *, base_seed: int = 0,
+               segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S,
+               reference: np.ndarray | None = None) -> PlanarBatchTask:
+        """The task with the paper's planner settings and the default A2S reference."""
+        if reference is None:
+            reference = find_reference_demo(demos_by_participant)
+        options = planar_planner_options(segment_time_limit_s)
+        return cls(dict(demos_by_participant), np.asarray(reference, dtype=float), options,
+                   int(base_seed))
+
+    def fingerprint(self) -> dict:
+        h = hashlib.sha256()
+        _array_digest(h, self.reference)
+        return {"domain": "planar", "base_seed": self.base_seed,
+                "options": dataclasses.asdict(self.options), "reference": h.hexdigest(),
+                "demos": {p: [_demo_digest(d) for d in demos]
+                          for p, demos in sorted(self.demos_by_participant.items())}}
+
+    def setup(self) -> dict:
+        domain = PlanarDomain()
+        return {"problem": PlanarProblem(domain),
+                "models": {p: fit_planar_model(d, domain)
+                           for p, d in self.demos_by_participant.items()}}
+
+    def run_trial(self, state: dict, key: TrialKey) -> dict:
+        return run_planar_trial(key, base_seed=self.base_seed, problem=state["problem"],
+                                model=state["models"][key.participant],
+                                reference=self.reference, options=self.options)
+
+    def failure_row(self, key: TrialKey, reason: str) -> dict:
+        row = dict(dataclasses.asdict(key), seed=key.seed(self.base_seed), success=False,
+                   path_length=math.nan, path_length_paper=math.nan, a2s=math.nan,
+                   a2f=math.nan, planning_time_s=math.inf, failure_reason=reason)
+        return {c: row[c] for c in TRIAL_COLUMNS}
+
+
 def run_planar_batch(demos_by_participant: dict[str, list[Demonstration]], *,
                      samplings: Sequence[str] = SAMPLINGS, ip_methods: Sequence[str] = IP_METHODS,
                      trials: int = 20, base_seed: int = 0,
                      segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S,
                      reference: np.ndarray | None = None,
-                     progress: Callable[[dict], None] | None = None) -> pd.DataFrame:
-    """Runs every trial serially (one keyframe model per participant) and returns trials.
+                     progress: Callable[[batch.BatchProgress], None] | None = None,
+                     workers: int | None = 0, scheduler: str | None = None,
+                     out_dir: str | Path | None = None, resume: bool = False,
+                     overwrite: bool = False,
+                     trial_time_budget_s: float | None = PLANAR_TRIAL_TIME_BUDGET_S
+                     ) -> pd.DataFrame:
+    """Runs every trial with the batch engine and returns the trials, sorted by key.
 
     Args:
         demos_by_participant: demonstrations per participant id.
@@ -167,24 +256,25 @@ def run_planar_batch(demos_by_participant: dict[str, list[Demonstration]], *,
         base_seed: the batch seed; trial seeds derive from it and the trial key.
         segment_time_limit_s: per-segment planning time limit (s).
         reference: (M, >= 2) A2S reference rows (default: the gold demo or the first demo).
-        progress: called with each finished row.
+        progress: called with a :class:`ipd_drake.batch.BatchProgress` after each trial.
+        workers: local worker processes (0: in this process; None: one per CPU).
+        scheduler: a Dask scheduler address instead of local workers.
+        out_dir: folder for ``trials.db`` and ``trials.csv`` (None: in memory).
+        resume, overwrite: what to do with a batch already stored in ``out_dir``.
+        trial_time_budget_s: wall-clock budget of one trial (s; not enforced in-process).
+
+    Returns:
+        One row per trial (the TRIAL_COLUMNS), in :func:`trial_keys` order.
     """
-    domain = PlanarDomain()
-    problem = PlanarProblem(domain)
-    models = {p: fit_planar_model(d, domain) for p, d in demos_by_participant.items()}
-    if reference is None:
-        reference = find_reference_demo(demos_by_participant)
-    options = planar_planner_options(segment_time_limit_s)
-    rows = []
-    for key in trial_keys(list(demos_by_participant), samplings=samplings, ip_methods=ip_methods,
-                          trials=trials):
-        row = run_planar_trial(key, base_seed=base_seed, problem=problem,
-                               model=models[key.participant], reference=reference,
-                               options=options)
-        rows.append(row)
-        if progress is not None:
-            progress(row)
-    return pd.DataFrame(rows, columns=TRIAL_COLUMNS)
+    task = PlanarBatchTask.create(demos_by_participant, base_seed=base_seed,
+                                  segment_time_limit_s=segment_time_limit_s, reference=reference)
+    keys = trial_keys(list(demos_by_participant), samplings=samplings, ip_methods=ip_methods,
+                      trials=trials)
+    result = batch.evaluate(task, keys, out_dir=out_dir,
+                            workers=None if scheduler else workers, scheduler=scheduler,
+                            resume=resume, overwrite=overwrite,
+                            time_budget_s=trial_time_budget_s, progress=progress)
+    return result.trials
 
 
 @dataclasses.dataclass
