@@ -219,6 +219,34 @@ def cmd_evaluate_planar(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_evaluate_pouring(args: argparse.Namespace) -> int:
+    """``evaluate pouring``: the paper's Table III conditions, trials.csv, summaries, plots."""
+    from ipd_drake.experiments_pouring import (
+        PouringBatchTask,
+        PouringEvaluationConfig,
+        load_pouring_participants,
+        pouring_planner_options,
+        pouring_trial_keys,
+    )
+
+    config = PouringEvaluationConfig(
+        demos=args.demos or "", participants=args.participants or [], trials=args.trials,
+        obstacles=args.obstacle, samplings=args.sampling,
+        ip_methods=[m.upper() for m in args.ip_method],
+        segment_time_limit_s=args.segment_time_limit, seed=args.seed, out=args.out)
+    config.validate()
+    by_participant = load_pouring_participants(config)
+    task = PouringBatchTask(by_participant, pouring_planner_options(config.segment_time_limit_s),
+                            base_seed=config.seed)
+    keys = pouring_trial_keys(list(by_participant), obstacles=config.obstacles,
+                              samplings=config.samplings, ip_methods=config.ip_methods,
+                              trials=config.trials)
+    result, code = run_batch_command(args, task, keys, desc="pouring trials")
+    if result is not None:
+        print((Path(config.out) / "summary.md").read_text(encoding="utf-8"))
+    return code
+
+
 # --------------------------------------------------------------------------- report
 def cmd_report(args: argparse.Namespace) -> int:
     """``report DIR``: summary tables (paper layout, Markdown and CSV) and PNG plots."""
@@ -459,6 +487,22 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     e.add_argument("--out", default="out/evaluate_planar",
                    help="output folder: trials.db (the trial store), trials.csv, summaries, plots")
     add_batch_arguments(e, default_budget_s=600.0)
+    e = add_command(evaluate, "pouring", cmd_evaluate_pouring,
+                    "the pouring task: trials.csv, summary.csv, summary.md (Table III layout)")
+    e.add_argument("--demos", metavar="PATH", help="folder of participant subfolders or of "
+                   "files (published Sawyer format or ours); default: synthetic")
+    e.add_argument("--participants", nargs="+", metavar="P")
+    e.add_argument("--trials", type=int, default=10, help="per participant and condition (10)")
+    e.add_argument("--obstacle", nargs="+", default=["yes", "no"], choices=["yes", "no"])
+    e.add_argument("--sampling", nargs="+", default=["biased", "uniform"],
+                   choices=["biased", "uniform"])
+    e.add_argument("--ip-method", nargs="+", default=["KF", "CO", "OO"],
+                   choices=["KF", "CO", "OO"])
+    e.add_argument("--segment-time-limit", type=_positive_float, default=30.0, metavar="S",
+                   help="per-segment planning time limit in s (the paper's 30)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--out", default="out/evaluate_pouring")
+    add_batch_arguments(e, default_budget_s=900.0)
 
     r = add_command(top, "report", cmd_report,
                     "summary tables in the paper's layout (Markdown, CSV) and PNG plots of a "
