@@ -131,15 +131,31 @@ class PouringProblem:
     # ------------------------------------------------------------------ goal
     def goal_from_demonstrations(self, final_configurations: np.ndarray,
                                  final_set: Sequence[int]) -> np.ndarray:
-        """The demonstrated pour pose: the mean final configuration projected onto the set."""
+        """The demonstrated pour pose, made valid on the final constraint set.
+
+        Candidates are the mean final configuration, then each final configuration; each is
+        projected onto the final set and, when that is not collision-free (a demonstrator's
+        pose may touch the scene's boxes in our model), refined by the Omega program (nearest
+        valid point on the set, with the minimum-distance constraint). The first valid one is
+        the goal.
+        """
         finals = np.atleast_2d(np.asarray(final_configurations, dtype=float))
         if finals.shape[1] != self.nq or not np.isfinite(finals).all():
             raise ValueError(f"final configurations must be finite (N, {self.nq}) joint "
                              f"angles; got shape {finals.shape}")
-        q = np.clip(finals.mean(axis=0), self.lower, self.upper)
+        final_set = tuple(final_set)
         constraint = self.constraint_for_set(final_set)
-        projected = self.project(q, constraint) if constraint.codim else q
-        if projected is None or not self.is_valid(projected):
-            raise ValueError(f"the demonstrations' mean final configuration cannot be made "
-                             f"valid on the final constraint set {tuple(final_set)}")
-        return projected
+        for candidate in [finals.mean(axis=0), *finals]:
+            q = np.clip(candidate, self.lower, self.upper)
+            projected = self.project(q, constraint) if constraint.codim else q
+            if projected is not None and self.is_valid(projected):
+                return projected
+            if constraint.codim:
+                point = self.omega.intersection_point(final_set, q, method="OO",
+                                                      options=OmegaOptions())
+                if point.success and self.is_valid(point.q):
+                    _logger.info(f"goal: the demonstrated pour pose collides; using the "
+                                 f"nearest valid point on {final_set}")
+                    return point.q
+        raise ValueError(f"none of the demonstrations' final configurations can be made "
+                         f"valid on the final constraint set {final_set}")
