@@ -92,6 +92,8 @@ def cmd_demo_planar(args: argparse.Namespace) -> int:
     """``demo planar``: synthetic (or given) demos -> keyframe model -> one IPD-Relaxation run."""
     import numpy as np
 
+    from ipd_drake.domains.planar import PlanarDomain
+    from ipd_drake.domains.planar_problem import PlanarProblem
     from ipd_drake.experiments import (
         PlanarEvaluationConfig,
         evaluate_plan,
@@ -100,8 +102,6 @@ def cmd_demo_planar(args: argparse.Namespace) -> int:
         load_planar_participants,
         planar_planner_options,
     )
-    from ipd_drake.domains.planar import PlanarDomain
-    from ipd_drake.domains.planar_problem import PlanarProblem
     from ipd_drake.keyframes import format_sequence
     from ipd_drake.plotting import plot_planar_run
     from ipd_drake.sequencing import plan_ipd_relaxation

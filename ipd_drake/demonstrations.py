@@ -111,7 +111,7 @@ class Demonstration:
         return float(self.times[-1] - self.times[0]) if self.num_ticks else 0.0
 
     def constraint_runs(self) -> list[tuple[ConstraintSet, int, int]]:
-        """Run-length encoding of the active sets: a list of (set, first tick, end tick exclusive)."""
+        """Run-length encoding of the active sets: (set, first tick, end tick exclusive) runs."""
         runs: list[tuple[ConstraintSet, int, int]] = []
         start = 0
         for i in range(1, self.num_ticks + 1):

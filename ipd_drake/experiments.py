@@ -318,8 +318,7 @@ class PlanarEvaluationConfig:
 def synthetic_planar_participants(config: PlanarEvaluationConfig
                                   ) -> dict[str, list[Demonstration]]:
     """Built-in synthetic demonstrators, one seeded generator per participant."""
-    from ipd_drake.synthetic.planar import PlanarDemonstratorOptions, \
-        generate_planar_demonstrations
+    from ipd_drake.synthetic.planar import PlanarDemonstratorOptions, generate_planar_demonstrations
     out = {}
     for k in range(config.synthetic_participants):
         name = f"synthetic_{k + 1}"
@@ -330,25 +329,41 @@ def synthetic_planar_participants(config: PlanarEvaluationConfig
     return out
 
 
+def load_participants(demos: str, participants: Sequence[str], *, domain: str,
+                      synthetic: Callable[[], dict[str, list[Demonstration]]]
+                      ) -> dict[str, list[Demonstration]]:
+    """Demonstrations per participant from a folder, or from ``synthetic()`` when demos == "".
+
+    Args:
+        demos: a folder of participant subfolders or of files (see
+            :func:`ipd_drake.importers.discover_participants`); "" for synthetic data.
+        participants: keep only these (empty: all found); unknown ones are an error.
+        domain: the domain (selects the published file format).
+        synthetic: builds the built-in synthetic participants.
+    """
+    from ipd_drake.importers import discover_participants, load_demonstration_file
+    if not demos:
+        found = synthetic()
+    else:
+        files = discover_participants(demos)
+        if not files:
+            raise FileNotFoundError(f"{demos}: no demonstration files found")
+        found = {p: [load_demonstration_file(f, domain=domain, participant=p) for f in fs]
+                 for p, fs in files.items()}
+    if participants:
+        missing = [p for p in participants if p not in found]
+        if missing:
+            raise ValueError(f"{demos or 'synthetic demonstrations'}: no participant(s) "
+                             f"{missing}; found {sorted(found)}")
+        found = {p: found[p] for p in participants}
+    return found
+
+
 def load_planar_participants(config: PlanarEvaluationConfig
                              ) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant from config.demos (or the synthetic default)."""
-    from ipd_drake.importers import discover_participants, load_demonstration_file
-    if not config.demos:
-        found = synthetic_planar_participants(config)
-    else:
-        files = discover_participants(config.demos)
-        if not files:
-            raise FileNotFoundError(f"{config.demos}: no demonstration files found")
-        found = {p: [load_demonstration_file(f, domain="planar", participant=p) for f in fs]
-                 for p, fs in files.items()}
-    if config.participants:
-        missing = [p for p in config.participants if p not in found]
-        if missing:
-            raise ValueError(f"{config.demos or 'synthetic demonstrations'}: no participant(s) "
-                             f"{missing}; found {sorted(found)}")
-        found = {p: found[p] for p in config.participants}
-    return found
+    return load_participants(config.demos, config.participants, domain="planar",
+                             synthetic=lambda: synthetic_planar_participants(config))
 
 
 def write_table_atomically(df: pd.DataFrame, path: Path) -> Path:

@@ -33,7 +33,7 @@ from ipd_drake.demonstrations import Demonstration
 from ipd_drake.domains.pouring import PAPER_EPSILON, PouringConstraintsConfig
 from ipd_drake.domains.pouring_problem import PouringProblem, PouringProblemConfig
 from ipd_drake.dtw import fastdtw
-from ipd_drake.experiments import IP_METHODS, SAMPLINGS, TrialKey
+from ipd_drake.experiments import IP_METHODS, SAMPLINGS, TrialKey, load_participants
 from ipd_drake.keyframes import KeyframeModel, fit_keyframe_model
 from ipd_drake.planning.cbirrt import CbirrtOptions
 from ipd_drake.sequencing import SequencePlan, SequencingOptions, plan_ipd_relaxation
@@ -282,32 +282,25 @@ class PouringEvaluationConfig:
             raise ValueError("segment_time_limit_s must be positive")
 
 
+def synthetic_pouring_participants(config: PouringEvaluationConfig
+                                   ) -> dict[str, list[Demonstration]]:
+    """Built-in synthetic pouring demonstrators, one seeded generator per participant."""
+    from ipd_drake.synthetic.pouring import (
+        PouringDemonstratorOptions,
+        generate_pouring_demonstrations,
+    )
+    found = {}
+    for k in range(config.synthetic_participants):
+        name = f"synthetic_{k + 1}"
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, 104729, k]))
+        found[name] = generate_pouring_demonstrations(
+            config.synthetic_demos_per_participant, rng=rng, participant=name,
+            options=PouringDemonstratorOptions(noise_level=config.synthetic_noise_level))
+    return found
+
+
 def load_pouring_participants(config: PouringEvaluationConfig
                               ) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant from config.demos (or the synthetic default)."""
-    from ipd_drake.importers import discover_participants, load_demonstration_file
-    if not config.demos:
-        from ipd_drake.synthetic.pouring import (
-            PouringDemonstratorOptions,
-            generate_pouring_demonstrations,
-        )
-        found = {}
-        for k in range(config.synthetic_participants):
-            name = f"synthetic_{k + 1}"
-            rng = np.random.default_rng(np.random.SeedSequence([config.seed, 104729, k]))
-            found[name] = generate_pouring_demonstrations(
-                config.synthetic_demos_per_participant, rng=rng, participant=name,
-                options=PouringDemonstratorOptions(noise_level=config.synthetic_noise_level))
-    else:
-        files = discover_participants(config.demos)
-        if not files:
-            raise FileNotFoundError(f"{config.demos}: no demonstration files found")
-        found = {p: [load_demonstration_file(f, domain=DOMAIN_NAME, participant=p) for f in fs]
-                 for p, fs in files.items()}
-    if config.participants:
-        missing = [p for p in config.participants if p not in found]
-        if missing:
-            raise ValueError(f"{config.demos or 'synthetic demonstrations'}: no participant(s) "
-                             f"{missing}; found {sorted(found)}")
-        found = {p: found[p] for p in config.participants}
-    return found
+    return load_participants(config.demos, config.participants, domain=DOMAIN_NAME,
+                             synthetic=lambda: synthetic_pouring_participants(config))

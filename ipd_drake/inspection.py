@@ -58,8 +58,7 @@ def sawyer_kinematics():
     """One shared SawyerKinematics (the robot alone, base at the world origin)."""
     global _KINEMATICS
     if _KINEMATICS is None:
-        from ipd_drake.sawyer import SAWYER_ALONE_DIRECTIVES, SawyerKinematics, \
-            build_robot_diagram
+        from ipd_drake.sawyer import SAWYER_ALONE_DIRECTIVES, SawyerKinematics, build_robot_diagram
 
         robot = build_robot_diagram(scene_text=SAWYER_ALONE_DIRECTIVES)
         _KINEMATICS = (robot, SawyerKinematics(robot.plant()))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -19,25 +18,6 @@ def test_committed_without_outputs(path):
         if cell["cell_type"] == "code":
             assert not cell.get("outputs"), f"{path.name}: clear the outputs"
             assert cell.get("execution_count") is None, f"{path.name}: clear execution counts"
-
-
-@pytest.mark.notebook
-def test_domain2_planar_notebook_runs(tmp_path, monkeypatch):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    path = Path(__file__).resolve().parents[1] / "notebooks" / "domain2_planar.ipynb"
-    monkeypatch.setenv("IPD_DRAKE_NOTEBOOK_SHORT", "1")
-    nb = nbformat.read(path, as_version=4)
-    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                     resources={"metadata": {"path": str(path.parent)}})
-    cwd = os.getcwd()
-    try:
-        client.execute()
-    finally:
-        os.chdir(cwd)
-    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                      for o in c.get("outputs", []))
-    assert "success: True" in outputs
 
 
 def _run_notebook(name, monkeypatch):
@@ -57,3 +37,13 @@ def _run_notebook(name, monkeypatch):
 def test_domain3_pouring_notebook_runs(monkeypatch):
     outputs = _run_notebook("domain3_pouring.ipynb", monkeypatch)
     assert "static replay" in outputs
+
+
+@pytest.mark.notebook
+def test_domain2_planar_notebook_runs(monkeypatch):
+    assert "success: True" in _run_notebook("domain2_planar.ipynb", monkeypatch)
+
+
+@pytest.mark.notebook
+def test_domain1_biased_sampling_notebook_runs(monkeypatch):
+    assert "speed-up vs 0 % bias" in _run_notebook("domain1_biased_sampling.ipynb", monkeypatch)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -206,27 +205,3 @@ def test_cli_writes_csv_and_png(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "speed-up 0 % -> 100 % bias:" in printed and "synthetic" in printed
     assert main(["evaluate", "biased-sampling", "--task", "orientation", "--bias", "2"]) == 2
-
-
-@pytest.mark.notebook
-def test_notebook_runs_in_short_mode(monkeypatch):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
-    path = REPO / "notebooks" / "domain1_biased_sampling.ipynb"
-    monkeypatch.setenv("IPD_DRAKE_NOTEBOOK_SHORT", "1")
-    nb = nbformat.read(path, as_version=4)
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            assert not cell.get("outputs") and cell.get("execution_count") is None
-    client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                     resources={"metadata": {"path": str(path.parent)}})
-    cwd = os.getcwd()
-    try:
-        client.execute()
-    finally:
-        os.chdir(cwd)
-    outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
-                      for o in c.get("outputs", []))
-    assert "speed-up vs 0 % bias" in outputs
-    assert any("image/png" in o.get("data", {}) for c in nb.cells if c.cell_type == "code"
-               for o in c.get("outputs", []))
