@@ -155,6 +155,7 @@ def plan_segment(problem: SmppProblem, q_start: np.ndarray, q_goal: np.ndarray,
     if result.success and options.densify_step is not None:
         path = densify_on_manifold(path, distance_fn=problem.distance, steer_fn=problem.steer,
                                    project_fn=project_fn, is_edge_valid_fn=problem.is_edge_valid,
+                                   is_valid_fn=problem.is_valid,
                                    max_step=options.densify_step).path
     return result, path
 
@@ -208,8 +209,12 @@ def plan_ipd_relaxation(problem: SmppProblem, model: KeyframeModel, *,
     waypoints = [np.asarray(problem.start, dtype=float)] + [p.q for p in points] + [
         np.asarray(problem.goal, dtype=float)]
     segments: list[SegmentPlan] = []
+    # A domain may plan segments on a slightly narrowed constraint (margins inside inequality
+    # bands); metrics and intersection points use constraint_for_set.
+    planning_constraint = getattr(problem, "planning_constraint_for_set",
+                                  problem.constraint_for_set)
     for index, constraint_set in enumerate(sequence):
-        constraint = problem.constraint_for_set(constraint_set)
+        constraint = planning_constraint(constraint_set)
         sample_fn = _segment_sampler(problem, model, index, options.sampling,
                                      options.uniform_fraction)
         result, path = plan_segment(problem, waypoints[index], waypoints[index + 1], constraint,

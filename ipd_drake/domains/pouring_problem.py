@@ -50,6 +50,10 @@ class PouringProblemConfig:
     omega_formulation: str = "hard"
     # Minimum signed distance (m) in the Omega program.
     omega_collision_bound_m: float = 0.01
+    # Segments are planned on bands narrowed by this margin (rad for the tilt, m for centring
+    # and height), so the straight edges between waypoints on a band's boundary stay within
+    # the real band; intersection points and metrics use the real constraints.
+    planning_margin: float = 0.005
 
     @property
     def scene_url(self) -> str:
@@ -71,6 +75,13 @@ class PouringProblem:
             edge_step_size=c.edge_step_size_rad)
         self.kinematics = sawyer.SawyerKinematics(self.checker.plant())
         self.constraints = PouringConstraints(self.kinematics, c.constraints)
+        m = float(c.planning_margin)
+        narrowed = dataclasses.replace(
+            c.constraints, tilt_bound_rad=c.constraints.tilt_bound_rad - m,
+            centring_bound_m=c.constraints.centring_bound_m - m,
+            min_height_m=c.constraints.min_height_m + m)
+        narrowed.validate()
+        self.planning_constraints = PouringConstraints(self.kinematics, narrowed)
         self.omega = ArmOmegaOptimizer(c.scene_url, self.constraints,
                                        collision_bound_m=c.omega_collision_bound_m,
                                        formulation=c.omega_formulation, checker=self.checker)
@@ -94,6 +105,10 @@ class PouringProblem:
     # ------------------------------------------------------------------ SmppProblem
     def constraint_for_set(self, ids: Sequence[int]) -> ManifoldConstraint:
         return self.constraints.constraint_for_set(tuple(ids))
+
+    def planning_constraint_for_set(self, ids: Sequence[int]) -> ManifoldConstraint:
+        """The set's constraint with its bands narrowed by ``planning_margin`` (segments)."""
+        return self.planning_constraints.constraint_for_set(tuple(ids))
 
     def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.lower, self.upper)

@@ -153,7 +153,7 @@ class DensifyResult:
 
 def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: SteerFn,
                         project_fn: ProjectFn, is_edge_valid_fn: EdgeValidFn,
-                        max_step: float) -> DensifyResult:
+                        max_step: float, is_valid_fn: ValidFn | None = None) -> DensifyResult:
     """Inserts projected points so that consecutive waypoints are at most ``max_step`` apart.
 
     A planner's waypoints lie on the manifold but the straight edges between them leave it (the
@@ -163,8 +163,10 @@ def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: 
 
     Each interpolated point (``steer_fn`` from the edge's start by k / n of its length) is
     projected; when projection fails or moves it farther than ``max_step`` (next to an
-    off-manifold root) the interpolated point itself is kept. A densified edge whose pieces are
-    not all valid (``is_edge_valid_fn``) is left as it was.
+    off-manifold root) the interpolated point itself is kept. When a densified edge's pieces
+    are not all valid (``is_edge_valid_fn``), the edge is re-stepped with the planner's
+    constrained extension at ``max_step`` (needs ``is_valid_fn``); if that does not arrive
+    either, the edge is left as it was.
 
     Args:
         path: (M, nq) waypoints.
@@ -199,6 +201,17 @@ def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: 
             out.extend(piece)
             inserted += len(piece)
             unprojected += raw
+        elif is_valid_fn is not None:
+            step = constrained_extend(a, b, distance_fn=distance_fn, steer_fn=steer_fn,
+                                      project_fn=project_fn, is_valid_fn=is_valid_fn,
+                                      is_edge_valid_fn=is_edge_valid_fn, step_size=max_step,
+                                      connection_tolerance=0.5 * max_step,
+                                      max_steps=4 * n + 10, distance_from_start=d)
+            if step.reached:
+                out.extend(step.configurations)
+                inserted += len(step.configurations)
+            else:
+                kept += 1
         else:
             kept += 1
         out.append(b)
