@@ -126,6 +126,7 @@ from ipd_drake.domains.pouring import (
 )
 from ipd_drake.intersection import IntersectionMethod, IntersectionPoint, OmegaOptions
 from ipd_drake.optimization import SOLVER_NAMES, make_solver, with_gradient
+from ipd_drake.primitives import config_collision_free
 from ipd_drake.tsr_constraint import TsrResidual
 
 _logger = logging.getLogger(__name__)
@@ -539,7 +540,7 @@ class ArmOmegaOptimizer:
         """Inside the joint limits and collision-free (the checker ignores limits)."""
         q = self.kinematics.validate(q)
         return bool(self.kinematics.within_limits(q)
-                    and self.checker.CheckConfigCollisionFree(q=q))
+                    and config_collision_free(self.checker, q))
 
     def intersection_point(self, ids: Iterable[int], candidate: np.ndarray, *,
                            method: IntersectionMethod | str,
@@ -579,7 +580,7 @@ class ArmOmegaOptimizer:
         t0 = time.perf_counter()
         if method is IntersectionMethod.KF:
             in_limits = self.kinematics.within_limits(candidate)
-            free = bool(self.checker.CheckConfigCollisionFree(q=candidate))
+            free = config_collision_free(self.checker, candidate)
             reason = "" if in_limits and free else (
                 "outside the joint limits" if not in_limits else "in collision")
             return IntersectionPoint(in_limits and free, candidate.copy(), method.value, ids,
@@ -588,7 +589,17 @@ class ArmOmegaOptimizer:
         solver, solver_options = make_solver(options.solver)
         prog, q, q0 = self.build_program(ids, candidate, method=method, options=options,
                                          formulation=formulation)
-        result = solver.Solve(prog, q0, solver_options)
+        try:
+            result = solver.Solve(prog, q0, solver_options)
+        except RuntimeError as e:
+            # FCL's GJK/EPA can fail numerically in near-contact (RobotLocomotion/drake#21673)
+            # inside the minimum-distance constraint: this candidate fails, the caller goes on.
+            if "Error with configuration" not in str(e):
+                raise
+            return IntersectionPoint(False, candidate.copy(), method.value, ids, candidate,
+                                     violation=normalized_violation(full, candidate),
+                                     solve_time_s=time.perf_counter() - t0,
+                                     reason="collision query failed numerically (FCL)")
         x = np.asarray(result.GetSolution(q), dtype=float)
         if not np.isfinite(x).all() and self._min_distance is not None:
             # NLopt's SLSQP sometimes ends in NaN with the minimum-distance constraint (from far
@@ -619,7 +630,7 @@ class ArmOmegaOptimizer:
         if not reason and not self.within_acceptance(ids, x):
             reason = (f"solver {status}: not within the acceptance tolerance of {ids} "
                       f"(max |r_i| / tol_i = {violation:.3g})")
-        if not reason and not self.checker.CheckConfigCollisionFree(q=x):
+        if not reason and not config_collision_free(self.checker, x):
             reason = f"solver {status}: in collision"
         elapsed = time.perf_counter() - t0
         if reason:

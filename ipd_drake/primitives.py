@@ -268,6 +268,28 @@ class ArmPrimitives:
         return kwargs
 
 
+def config_collision_free(checker: SceneGraphCollisionChecker, q: np.ndarray) -> bool:
+    """checker.CheckConfigCollisionFree(q), with FCL's numerical failures counted as collision."""
+    return _checked(checker.CheckConfigCollisionFree, q)
+
+
+def _checked(check, *configurations) -> bool:
+    """A collision check that counts FCL's numerical GJK/EPA failures as "in collision".
+
+    FCL (inside Drake) can throw "Error with configuration ... validateNearestFeatureOf
+    PolytopeBeingEdge(): The origin is outside of the polytope by 6e-16" for capsules in
+    near-contact (a known bug, RobotLocomotion/drake#21673). Such a configuration is touching to
+    within 1e-15 m, so treating it as invalid is the conservative answer.
+    """
+    try:
+        return bool(check(*configurations))
+    except RuntimeError as e:
+        if "Error with configuration" not in str(e):
+            raise
+        _logger.debug(f"collision check failed numerically (counted as collision): {e}")
+        return False
+
+
 def _arm_position_indices(checker: SceneGraphCollisionChecker, joint_names, model_instance):
     plant = checker.plant()
     if not plant.HasModelInstanceNamed(model_instance):
@@ -390,7 +412,7 @@ def make_arm_primitives(checker: SceneGraphCollisionChecker, kinematics,
         if not usable(q):
             return False
         counters.config_collision_checks += 1
-        return bool(config_free(full(q)))
+        return _checked(config_free, full(q))
 
     def is_edge_valid_fn(q1, q2) -> bool:
         q1 = as_q(q1, "q1")
@@ -400,7 +422,7 @@ def make_arm_primitives(checker: SceneGraphCollisionChecker, kinematics,
         if not (usable(q1) and usable(q2)):
             return False
         counters.edge_collision_checks += 1
-        return bool(edge_free(full(q1), full(q2)))
+        return _checked(edge_free, full(q1), full(q2))
 
     def project_fn(q):
         q = as_q(q, "q")
