@@ -468,7 +468,7 @@ def format_paper_table(summary_or_results, *, path_length_decimals: int = 0,
         if include_domain:
             row["domain"] = str(r["domain"])
         if include_obstacle:
-            row["obstacle"] = "yes" if bool(r["obstacle"]) else "no"
+            row["obstacle"] = obstacle_label(r["obstacle"])
         row["sampling"] = str(r["sampling"])
         row["IP method"] = str(r["ip_method"])
         row["success %"] = _success_pct(r["success_rate"])
@@ -485,6 +485,18 @@ def format_paper_table(summary_or_results, *, path_length_decimals: int = 0,
                   "time s"])
     table = pd.DataFrame(rows, columns=columns)
     return table, to_markdown(table)
+
+
+def obstacle_label(value: Any) -> str:
+    """"yes" / "no" for the obstacle condition, stored as text ("yes", "no") or a bool."""
+    if isinstance(value, str):
+        text = value.strip().lower()
+        if text in ("yes", "true", "1"):
+            return "yes"
+        if text in ("no", "false", "0", ""):
+            return "no"
+        return value
+    return "yes" if bool(value) else "no"
 
 
 def to_markdown(table: pd.DataFrame) -> str:

@@ -297,3 +297,14 @@ def test_reproduces_published_a2s_and_path_length():
     rows = np.asarray(trials[0]["trajectory"], dtype=float)
     assert mut.a2s(screen_to_world(rows), gold_world) == pytest.approx(trials[0]["a2s_distance"],
                                                                        rel=1e-9)
+
+
+def test_obstacle_labels_in_the_paper_table():
+    from ipd_drake.metrics import format_paper_table, obstacle_label
+
+    assert [obstacle_label(v) for v in ("yes", "no", True, False)] == ["yes", "no", "yes", "no"]
+    rows = [dict(domain="pouring", participant="1", sampling="biased", ip_method="OO",
+                 obstacle=o, trial=0, seed=0, success=True, path_length=1.0, a2s=1.0, a2f=1.0,
+                 planning_time_s=0.1, failure_reason="") for o in ("yes", "no")]
+    table, _ = format_paper_table(rows)
+    assert sorted(table["obstacle"]) == ["no", "yes"]
