@@ -194,6 +194,28 @@ def run_batch_command(args: argparse.Namespace, task, keys, *, desc: str):
     return result, 0
 
 
+# CLI flag -> config field of the evaluate commands.
+_EVALUATE_FIELDS = {"demos": "demos", "participants": "participants", "trials": "trials",
+                    "sampling": "samplings", "ip_method": "ip_methods", "obstacle": "obstacles",
+                    "segment_time_limit": "segment_time_limit_s", "seed": "seed", "out": "out"}
+
+
+def evaluation_config(args: argparse.Namespace, schema):
+    """The evaluation config: ``--config FILE`` (YAML) if given, then every flag given on top."""
+    from ipd_drake.config import load_config
+
+    config = (load_config(schema, filename=args.config) if args.config else schema())
+    for flag, field in _EVALUATE_FIELDS.items():
+        value = getattr(args, flag, None)
+        if value is not None and hasattr(config, field):
+            if field == "ip_methods":
+                value = [m.upper() for m in value]
+            setattr(config, field, value)
+    config.validate()
+    args.out = config.out  # the batch engine writes there
+    return config
+
+
 def cmd_evaluate_planar(args: argparse.Namespace) -> int:
     """``evaluate planar``: the paper's Table II conditions, trials.csv, summaries and plots."""
     from ipd_drake.experiments import (
@@ -203,11 +225,7 @@ def cmd_evaluate_planar(args: argparse.Namespace) -> int:
         trial_keys,
     )
 
-    config = PlanarEvaluationConfig(
-        demos=args.demos or "", participants=args.participants or [], trials=args.trials,
-        samplings=args.sampling, ip_methods=[m.upper() for m in args.ip_method],
-        segment_time_limit_s=args.segment_time_limit, seed=args.seed, out=args.out)
-    config.validate()
+    config = evaluation_config(args, PlanarEvaluationConfig)
     by_participant = load_planar_participants(config)
     task = PlanarBatchTask.create(by_participant, base_seed=config.seed,
                                   segment_time_limit_s=config.segment_time_limit_s)
@@ -229,12 +247,7 @@ def cmd_evaluate_pouring(args: argparse.Namespace) -> int:
         pouring_trial_keys,
     )
 
-    config = PouringEvaluationConfig(
-        demos=args.demos or "", participants=args.participants or [], trials=args.trials,
-        obstacles=args.obstacle, samplings=args.sampling,
-        ip_methods=[m.upper() for m in args.ip_method],
-        segment_time_limit_s=args.segment_time_limit, seed=args.seed, out=args.out)
-    config.validate()
+    config = evaluation_config(args, PouringEvaluationConfig)
     by_participant = load_pouring_participants(config)
     task = PouringBatchTask(by_participant, pouring_planner_options(config.segment_time_limit_s),
                             base_seed=config.seed)
@@ -473,35 +486,42 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     subparsers["evaluate"] = evaluate
     e = add_command(evaluate, "planar", cmd_evaluate_planar,
                     "the planar domain: trials.csv, summary.csv, summary.md (Table II layout)")
+    e.add_argument("--config", metavar="FILE.yaml",
+                   help="the evaluation as a YAML file (fields of ipd_drake.config); flags "
+                        "given on the command line override it")
     e.add_argument("--demos", metavar="PATH", help="folder of participant subfolders (the "
                    "subfolder name is the participant) or of files; default: synthetic")
     e.add_argument("--participants", nargs="+", metavar="P")
-    e.add_argument("--trials", type=int, default=20, help="per participant and condition (20)")
-    e.add_argument("--sampling", nargs="+", default=["biased", "uniform"],
-                   choices=["biased", "uniform"])
-    e.add_argument("--ip-method", nargs="+", default=["KF", "CO", "OO"],
-                   choices=["KF", "CO", "OO"])
-    e.add_argument("--segment-time-limit", type=_positive_float, default=60.0, metavar="S",
+    e.add_argument("--trials", type=int, help="per participant and condition (20)")
+    e.add_argument("--sampling", nargs="+", choices=["biased", "uniform"],
+                   help="sampling conditions (both)")
+    e.add_argument("--ip-method", nargs="+", choices=["KF", "CO", "OO"],
+                   help="intersection-point methods (all three)")
+    e.add_argument("--segment-time-limit", type=_positive_float, metavar="S",
                    help="per-segment planning time limit in s (the paper's 60)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--out", default="out/evaluate_planar",
-                   help="output folder: trials.db (the trial store), trials.csv, summaries, plots")
+    e.add_argument("--seed", type=int, help="base seed (0)")
+    e.add_argument("--out", help="output folder (out/evaluate_planar): trials.db (the trial "
+                                 "store), trials.csv, summaries, plots")
     add_batch_arguments(e, default_budget_s=600.0)
     e = add_command(evaluate, "pouring", cmd_evaluate_pouring,
                     "the pouring task: trials.csv, summary.csv, summary.md (Table III layout)")
+    e.add_argument("--config", metavar="FILE.yaml",
+                   help="the evaluation as a YAML file (fields of ipd_drake.config); flags "
+                        "given on the command line override it")
     e.add_argument("--demos", metavar="PATH", help="folder of participant subfolders or of "
                    "files (published Sawyer format or ours); default: synthetic")
     e.add_argument("--participants", nargs="+", metavar="P")
-    e.add_argument("--trials", type=int, default=10, help="per participant and condition (10)")
-    e.add_argument("--obstacle", nargs="+", default=["yes", "no"], choices=["yes", "no"])
-    e.add_argument("--sampling", nargs="+", default=["biased", "uniform"],
-                   choices=["biased", "uniform"])
-    e.add_argument("--ip-method", nargs="+", default=["KF", "CO", "OO"],
-                   choices=["KF", "CO", "OO"])
-    e.add_argument("--segment-time-limit", type=_positive_float, default=30.0, metavar="S",
+    e.add_argument("--trials", type=int, help="per participant and condition (10)")
+    e.add_argument("--obstacle", nargs="+", choices=["yes", "no"],
+                   help="obstacle conditions (both)")
+    e.add_argument("--sampling", nargs="+", choices=["biased", "uniform"],
+                   help="sampling conditions (both)")
+    e.add_argument("--ip-method", nargs="+", choices=["KF", "CO", "OO"],
+                   help="intersection-point methods (all three)")
+    e.add_argument("--segment-time-limit", type=_positive_float, metavar="S",
                    help="per-segment planning time limit in s (the paper's 30)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--out", default="out/evaluate_pouring")
+    e.add_argument("--seed", type=int, help="base seed (0)")
+    e.add_argument("--out", help="output folder (out/evaluate_pouring)")
     add_batch_arguments(e, default_budget_s=900.0)
 
     r = add_command(top, "report", cmd_report,

@@ -19,6 +19,12 @@ import numpy as np
 import pandas as pd
 
 from ipd_drake import batch, metrics
+from ipd_drake.config import (  # noqa: F401  (re-exported)
+    IP_METHODS,
+    PLANAR_SEGMENT_TIME_LIMIT_S,
+    SAMPLINGS,
+    PlanarEvaluationConfig,
+)
 from ipd_drake.demonstrations import Demonstration
 from ipd_drake.domains.planar import PlanarDomain, world_to_screen
 from ipd_drake.domains.planar_problem import PlanarProblem
@@ -31,10 +37,6 @@ _logger = logging.getLogger(__name__)
 TRIAL_COLUMNS = ["domain", "participant", "sampling", "ip_method", "obstacle", "trial", "seed",
                  "success", "path_length", "path_length_paper", "a2s", "a2f",
                  "planning_time_s", "failure_reason"]
-SAMPLINGS = ("biased", "uniform")
-IP_METHODS = ("KF", "CO", "OO")
-# The authors' per-segment planning time limit for Domain II (s).
-PLANAR_SEGMENT_TIME_LIMIT_S = 60.0
 # The authors' gold demonstration for Adherence to Style (participant 1).
 PLANAR_GOLD_DEMO_PREFIX = "9c190ce8"
 # Smoothing budget per segment (s). The 10 shortcut attempts take ~2 ms (up to ~16 ms seen on
@@ -275,44 +277,6 @@ def run_planar_batch(demos_by_participant: dict[str, list[Demonstration]], *,
                             resume=resume, overwrite=overwrite,
                             time_budget_s=trial_time_budget_s, progress=progress)
     return result.trials
-
-
-@dataclasses.dataclass
-class PlanarEvaluationConfig:
-    """A batch evaluation on the planar domain (``ipd-drake evaluate planar``)."""
-
-    # Folder of participant subfolders or of demonstration files; "" = built-in synthetic ones.
-    demos: str = ""
-    # Participants to evaluate (folder names without "participant_"); empty = all found.
-    participants: list[str] = dataclasses.field(default_factory=list)
-    # Trials per participant and condition.
-    trials: int = 20
-    # Sampling conditions ("biased", "uniform").
-    samplings: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLINGS))
-    # Intersection-point methods ("KF", "CO", "OO").
-    ip_methods: list[str] = dataclasses.field(default_factory=lambda: list(IP_METHODS))
-    # Per-segment planning time limit (s); the paper's value by default.
-    segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S
-    # Base seed; every trial's seed derives from it and the trial key.
-    seed: int = 0
-    # Synthetic data (when demos == ""): participants, demos each, noise level.
-    synthetic_participants: int = 3
-    synthetic_demos_per_participant: int = 3
-    synthetic_noise_level: float = 1.0
-    # Output folder for trials.csv, summary.csv and summary.md.
-    out: str = "out/evaluate_planar"
-
-    def validate(self) -> None:
-        if self.trials < 1:
-            raise ValueError(f"trials must be >= 1, got {self.trials}")
-        for s in self.samplings:
-            if s not in SAMPLINGS:
-                raise ValueError(f"unknown sampling '{s}'; choose from {SAMPLINGS}")
-        for m in self.ip_methods:
-            if m.upper() not in IP_METHODS:
-                raise ValueError(f"unknown ip method '{m}'; choose from {IP_METHODS}")
-        if not self.segment_time_limit_s > 0:
-            raise ValueError("segment_time_limit_s must be positive")
 
 
 def synthetic_planar_participants(config: PlanarEvaluationConfig

@@ -29,11 +29,18 @@ from pathlib import Path
 import numpy as np
 
 from ipd_drake import metrics
+from ipd_drake.config import (  # noqa: F401  (re-exported)
+    IP_METHODS,
+    OBSTACLES,
+    POURING_SEGMENT_TIME_LIMIT_S,
+    SAMPLINGS,
+    PouringEvaluationConfig,
+)
 from ipd_drake.demonstrations import Demonstration
 from ipd_drake.domains.pouring import PAPER_EPSILON, PouringConstraintsConfig
 from ipd_drake.domains.pouring_problem import PouringProblem, PouringProblemConfig
 from ipd_drake.dtw import fastdtw
-from ipd_drake.experiments import IP_METHODS, SAMPLINGS, TrialKey, load_participants
+from ipd_drake.experiments import TrialKey, load_participants
 from ipd_drake.keyframes import KeyframeModel, fit_keyframe_model
 from ipd_drake.planning.cbirrt import CbirrtOptions
 from ipd_drake.sequencing import SequencePlan, SequencingOptions, plan_ipd_relaxation
@@ -44,9 +51,6 @@ DOMAIN_NAME = "pouring"
 POURING_COLUMNS = ["domain", "participant", "sampling", "ip_method", "obstacle", "trial", "seed",
                    "success", "path_length", "path_length_task_m", "a2s", "a2f",
                    "planning_time_s", "failure_reason"]
-OBSTACLES = ("yes", "no")
-# The authors' per-segment planning limit for Domain III (s).
-POURING_SEGMENT_TIME_LIMIT_S = 30.0
 # The authors' gold demonstration for A2S (participant 1).
 POURING_GOLD_DEMO_PREFIX = "raw_demo_fde3b8ce"
 # Spacing of the interpolation along which A2F is measured (rad).
@@ -238,48 +242,6 @@ def pouring_trial_keys(participants: Sequence[str], *, obstacles: Sequence[str] 
                        ) -> list[TrialKey]:
     return [TrialKey(DOMAIN_NAME, p, s, m, o, t) for p in participants for o in obstacles
             for s in samplings for m in ip_methods for t in range(trials)]
-
-
-@dataclasses.dataclass
-class PouringEvaluationConfig:
-    """A batch evaluation of the pouring task (``ipd-drake evaluate pouring``)."""
-
-    # Folder of participant subfolders or of files; "" = built-in synthetic demonstrations.
-    demos: str = ""
-    # Participants to evaluate; empty = all found.
-    participants: list[str] = dataclasses.field(default_factory=list)
-    # Trials per participant and condition.
-    trials: int = 10
-    # Obstacle conditions ("yes", "no").
-    obstacles: list[str] = dataclasses.field(default_factory=lambda: list(OBSTACLES))
-    # Sampling conditions and intersection-point methods.
-    samplings: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLINGS))
-    ip_methods: list[str] = dataclasses.field(default_factory=lambda: list(IP_METHODS))
-    # Per-segment planning time limit (s); the paper's 30 s by default.
-    segment_time_limit_s: float = POURING_SEGMENT_TIME_LIMIT_S
-    # Base seed.
-    seed: int = 0
-    # Synthetic data (when demos == ""): participants, demonstrations each, noise level.
-    synthetic_participants: int = 3
-    synthetic_demos_per_participant: int = 3
-    synthetic_noise_level: float = 1.0
-    # Output folder.
-    out: str = "out/evaluate_pouring"
-
-    def validate(self) -> None:
-        if self.trials < 1:
-            raise ValueError(f"trials must be >= 1, got {self.trials}")
-        for o in self.obstacles:
-            if o not in OBSTACLES:
-                raise ValueError(f"unknown obstacle condition '{o}'; choose from {OBSTACLES}")
-        for s in self.samplings:
-            if s not in SAMPLINGS:
-                raise ValueError(f"unknown sampling '{s}'; choose from {SAMPLINGS}")
-        for m in self.ip_methods:
-            if m.upper() not in IP_METHODS:
-                raise ValueError(f"unknown ip method '{m}'; choose from {IP_METHODS}")
-        if not self.segment_time_limit_s > 0:
-            raise ValueError("segment_time_limit_s must be positive")
 
 
 def synthetic_pouring_participants(config: PouringEvaluationConfig
