@@ -385,11 +385,9 @@ class TrialStore:
 
     def export_csv(self, path: str | os.PathLike) -> Path:
         """Writes the planned finished rows to ``path`` atomically (temp file, then rename)."""
-        path = Path(path)
-        tmp = path.with_name(".tmp-" + path.name)
-        self.to_dataframe().to_csv(tmp, index=False)
-        tmp.replace(path)
-        return path
+        from ipd_drake import atomic
+
+        return atomic.write_csv(self.to_dataframe(), path)
 
     def close(self) -> None:
         self._conn.close()

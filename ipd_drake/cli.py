@@ -144,7 +144,35 @@ def cmd_demo_planar(args: argparse.Namespace) -> int:
     return 0 if row["success"] else 1
 
 
-# --------------------------------------------------------------------------- evaluate planar
+# --------------------------------------------------------------------------- evaluate
+def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
+                           obstacles: bool = False) -> None:
+    """The flags of an ``evaluate`` command; each left out keeps the --config / default value."""
+    parser.add_argument("--config", metavar="FILE.yaml",
+                        help="the evaluation as a YAML file (fields of ipd_drake.config); flags "
+                             "given on the command line override it")
+    parser.add_argument("--demos", metavar="PATH",
+                        help="folder of participant subfolders (the subfolder name is the "
+                             "participant) or of files, published formats or ours; default: "
+                             "built-in synthetic demonstrations")
+    parser.add_argument("--participants", nargs="+", metavar="P", help="default: all found")
+    parser.add_argument("--trials", type=int,
+                        help=f"per participant and condition ({defaults.trials})")
+    if obstacles:
+        parser.add_argument("--obstacle", nargs="+", choices=["yes", "no"],
+                            help="obstacle conditions (both)")
+    parser.add_argument("--sampling", nargs="+", choices=["biased", "uniform"],
+                        help="sampling conditions (both)")
+    parser.add_argument("--ip-method", nargs="+", choices=["KF", "CO", "OO"],
+                        help="intersection-point methods (all three)")
+    parser.add_argument("--segment-time-limit", type=_positive_float, metavar="S",
+                        help="per-segment planning time limit in s (the paper's "
+                             f"{defaults.segment_time_limit_s:g})")
+    parser.add_argument("--seed", type=int, help=f"base seed ({defaults.seed})")
+    parser.add_argument("--out", help=f"output folder ({defaults.out}): trials.db (the trial "
+                                      "store), trials.csv, summaries, plots")
+
+
 def add_batch_arguments(parser: argparse.ArgumentParser, *, default_budget_s: float) -> None:
     """The batch-engine flags every ``evaluate`` command shares (see :mod:`ipd_drake.batch`)."""
     g = parser.add_argument_group("batch engine")
@@ -484,44 +512,15 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
 
     evaluate = add_group(top, "evaluate", "batch evaluations laid out like the paper's tables")
     subparsers["evaluate"] = evaluate
+    from ipd_drake.config import PlanarEvaluationConfig, PouringEvaluationConfig
+
     e = add_command(evaluate, "planar", cmd_evaluate_planar,
                     "the planar domain: trials.csv, summary.csv, summary.md (Table II layout)")
-    e.add_argument("--config", metavar="FILE.yaml",
-                   help="the evaluation as a YAML file (fields of ipd_drake.config); flags "
-                        "given on the command line override it")
-    e.add_argument("--demos", metavar="PATH", help="folder of participant subfolders (the "
-                   "subfolder name is the participant) or of files; default: synthetic")
-    e.add_argument("--participants", nargs="+", metavar="P")
-    e.add_argument("--trials", type=int, help="per participant and condition (20)")
-    e.add_argument("--sampling", nargs="+", choices=["biased", "uniform"],
-                   help="sampling conditions (both)")
-    e.add_argument("--ip-method", nargs="+", choices=["KF", "CO", "OO"],
-                   help="intersection-point methods (all three)")
-    e.add_argument("--segment-time-limit", type=_positive_float, metavar="S",
-                   help="per-segment planning time limit in s (the paper's 60)")
-    e.add_argument("--seed", type=int, help="base seed (0)")
-    e.add_argument("--out", help="output folder (out/evaluate_planar): trials.db (the trial "
-                                 "store), trials.csv, summaries, plots")
+    add_evaluate_arguments(e, PlanarEvaluationConfig())
     add_batch_arguments(e, default_budget_s=600.0)
     e = add_command(evaluate, "pouring", cmd_evaluate_pouring,
                     "the pouring task: trials.csv, summary.csv, summary.md (Table III layout)")
-    e.add_argument("--config", metavar="FILE.yaml",
-                   help="the evaluation as a YAML file (fields of ipd_drake.config); flags "
-                        "given on the command line override it")
-    e.add_argument("--demos", metavar="PATH", help="folder of participant subfolders or of "
-                   "files (published Sawyer format or ours); default: synthetic")
-    e.add_argument("--participants", nargs="+", metavar="P")
-    e.add_argument("--trials", type=int, help="per participant and condition (10)")
-    e.add_argument("--obstacle", nargs="+", choices=["yes", "no"],
-                   help="obstacle conditions (both)")
-    e.add_argument("--sampling", nargs="+", choices=["biased", "uniform"],
-                   help="sampling conditions (both)")
-    e.add_argument("--ip-method", nargs="+", choices=["KF", "CO", "OO"],
-                   help="intersection-point methods (all three)")
-    e.add_argument("--segment-time-limit", type=_positive_float, metavar="S",
-                   help="per-segment planning time limit in s (the paper's 30)")
-    e.add_argument("--seed", type=int, help="base seed (0)")
-    e.add_argument("--out", help="output folder (out/evaluate_pouring)")
+    add_evaluate_arguments(e, PouringEvaluationConfig(), obstacles=True)
     add_batch_arguments(e, default_budget_s=900.0)
 
     r = add_command(top, "report", cmd_report,

@@ -53,8 +53,8 @@ def _check_conditions(config, *, obstacles: bool = False) -> None:
 
 
 @dataclasses.dataclass
-class PlanarEvaluationConfig:
-    """A batch evaluation on the planar domain (``ipd-drake evaluate planar``)."""
+class EvaluationConfig:
+    """Fields every domain's batch evaluation shares."""
 
     # Folder of participant subfolders or of demonstration files; "" = built-in synthetic ones.
     demos: str = ""
@@ -66,51 +66,46 @@ class PlanarEvaluationConfig:
     samplings: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLINGS))
     # Intersection-point methods ("KF", "CO", "OO").
     ip_methods: list[str] = dataclasses.field(default_factory=lambda: list(IP_METHODS))
-    # Per-segment planning time limit (s); the paper's value by default.
+    # Per-segment planning time limit (s).
     segment_time_limit_s: float = PLANAR_SEGMENT_TIME_LIMIT_S
     # Base seed; every trial's seed derives from it and the trial key.
-    seed: int = 0
-    # Synthetic data (when demos == ""): participants, demos each, noise level.
-    synthetic_participants: int = 3
-    synthetic_demos_per_participant: int = 3
-    synthetic_noise_level: float = 1.0
-    # Output folder for trials.csv, summary.csv and summary.md.
-    out: str = "out/evaluate_planar"
-
-    def validate(self) -> None:
-        _check_conditions(self)
-
-
-
-@dataclasses.dataclass
-class PouringEvaluationConfig:
-    """A batch evaluation of the pouring task (``ipd-drake evaluate pouring``)."""
-
-    # Folder of participant subfolders or of files; "" = built-in synthetic demonstrations.
-    demos: str = ""
-    # Participants to evaluate; empty = all found.
-    participants: list[str] = dataclasses.field(default_factory=list)
-    # Trials per participant and condition.
-    trials: int = 10
-    # Obstacle conditions ("yes", "no").
-    obstacles: list[str] = dataclasses.field(default_factory=lambda: list(OBSTACLES))
-    # Sampling conditions and intersection-point methods.
-    samplings: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLINGS))
-    ip_methods: list[str] = dataclasses.field(default_factory=lambda: list(IP_METHODS))
-    # Per-segment planning time limit (s); the paper's 30 s by default.
-    segment_time_limit_s: float = POURING_SEGMENT_TIME_LIMIT_S
-    # Base seed.
     seed: int = 0
     # Synthetic data (when demos == ""): participants, demonstrations each, noise level.
     synthetic_participants: int = 3
     synthetic_demos_per_participant: int = 3
     synthetic_noise_level: float = 1.0
-    # Output folder.
+    # Output folder (trials.db, trials.csv, summaries, plots).
+    out: str = "out/evaluate"
+
+    def validate(self) -> None:
+        _check_conditions(self)
+
+
+@dataclasses.dataclass
+class PlanarEvaluationConfig(EvaluationConfig):
+    """A batch evaluation on the planar domain (``ipd-drake evaluate planar``).
+
+    Defaults: 20 trials, the paper's 60 s per segment.
+    """
+
+    out: str = "out/evaluate_planar"
+
+
+@dataclasses.dataclass
+class PouringEvaluationConfig(EvaluationConfig):
+    """A batch evaluation of the pouring task (``ipd-drake evaluate pouring``).
+
+    Defaults: 10 trials, the paper's 30 s per segment, both obstacle conditions.
+    """
+
+    trials: int = 10
+    segment_time_limit_s: float = POURING_SEGMENT_TIME_LIMIT_S
+    # Obstacle conditions ("yes", "no"): with and without the narrow-gap collision object.
+    obstacles: list[str] = dataclasses.field(default_factory=lambda: list(OBSTACLES))
     out: str = "out/evaluate_pouring"
 
     def validate(self) -> None:
         _check_conditions(self, obstacles=True)
-
 
 
 def load_config(schema, *, filename: str | os.PathLike | None = None, data: str | None = None,

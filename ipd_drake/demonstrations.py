@@ -271,11 +271,11 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
 
 def save_demonstration(demo: Demonstration, path: str | os.PathLike) -> Path:
     """Writes our format atomically (temporary file, then rename): never a half-written file."""
+    from ipd_drake import atomic
+
     path = Path(path)
-    tmp = path.with_name(".tmp-" + path.name)  # keeps the .gz ending
-    with _open_text(tmp, "w") as f:
+    with atomic.replacing(path) as tmp, _open_text(tmp, "w") as f:
         json.dump(demonstration_to_dict(demo), f, allow_nan=False)
-    os.replace(tmp, path)
     return path
 
 

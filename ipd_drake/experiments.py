@@ -328,17 +328,3 @@ def load_planar_participants(config: PlanarEvaluationConfig
     """Demonstrations per participant from config.demos (or the synthetic default)."""
     return load_participants(config.demos, config.participants, domain="planar",
                              synthetic=lambda: synthetic_planar_participants(config))
-
-
-def write_table_atomically(df: pd.DataFrame, path: Path) -> Path:
-    tmp = path.with_name(".tmp-" + path.name)
-    df.to_csv(tmp, index=False)
-    tmp.replace(path)
-    return path
-
-
-def write_text_atomically(text: str, path: Path) -> Path:
-    tmp = path.with_name(".tmp-" + path.name)
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path

@@ -11,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ipd_drake import atomic
 from ipd_drake.demonstrations import Demonstration  # noqa: E402
 from ipd_drake.domains.planar import PlanarDomain  # noqa: E402
 
@@ -61,10 +62,9 @@ def plot_planar_run(path: str | Path, *, domain: PlanarDomain,
     ax.legend(loc="lower right", fontsize=8)
     if title:
         ax.set_title(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(".tmp-" + path.name)
-    fig.savefig(tmp, format="png", bbox_inches="tight")
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    try:
+        with atomic.replacing(path) as tmp:
+            fig.savefig(tmp, format="png", bbox_inches="tight")
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ipd_drake import batch, metrics
+from ipd_drake import atomic, batch, metrics
 
 _logger = logging.getLogger(__name__)
 
@@ -414,20 +414,6 @@ def plot_distribution(df: pd.DataFrame, summary: pd.DataFrame, column: str, path
 # ----------------------------------------------------------------------------- the report
 
 
-def _write_text(text: str, path: Path) -> Path:
-    tmp = path.with_name(".tmp-" + path.name)
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path
-
-
-def _write_csv(df: pd.DataFrame, path: Path) -> Path:
-    tmp = path.with_name(".tmp-" + path.name)
-    df.to_csv(tmp, index=False)
-    tmp.replace(path)
-    return path
-
-
 def write_report(directory: str | os.PathLike, *, out_dir: str | os.PathLike | None = None
                  ) -> list[Path]:
     """Writes the summary tables and plots of a batch's output folder.
@@ -461,7 +447,7 @@ def _write_domain_report(df: pd.DataFrame, domain: str, out: Path, suffix: str,
     published = PUBLISHED.get(domain)
     metrics_over = published.metrics_over if published else "successful"
     summary = summarize_trials(df, metrics_over=metrics_over)
-    files = [_write_csv(summary, out / f"summary{suffix}.csv")]
+    files = [atomic.write_csv(summary, out / f"summary{suffix}.csv")]
     outcome_counts = {o: int((df["outcome"] == o).sum()) for o in batch.OUTCOMES}
     finished = len(df)
     lines = [f"# {domain}: batch evaluation report", ""]
@@ -475,7 +461,7 @@ def _write_domain_report(df: pd.DataFrame, domain: str, out: Path, suffix: str,
     lines.append("")
     if summary.empty:
         lines.append("No trials yet.")
-        files.append(_write_text("\n".join(lines) + "\n", out / f"summary{suffix}.md"))
+        files.append(atomic.write_text(out / f"summary{suffix}.md", "\n".join(lines) + "\n"))
         return files
     has_obstacle = summary["obstacle"].map(_as_bool).nunique() > 1 or (
         published is not None and any("obstacle" in p for p in published.rows))
@@ -486,7 +472,7 @@ def _write_domain_report(df: pd.DataFrame, domain: str, out: Path, suffix: str,
     lines += ["## Our results (the paper's layout)", "", markdown]
     if published is not None:
         display, numeric = comparison_table(summary, published)
-        files.append(_write_csv(numeric, out / f"paper_comparison{suffix}.csv"))
+        files.append(atomic.write_csv(numeric, out / f"paper_comparison{suffix}.csv"))
         lines += [f"## Beside the paper's {published.name}", "",
                   f"Path length: {published.path_length_label}. {published.note}", "",
                   metrics.to_markdown(display)]
@@ -512,6 +498,6 @@ def _write_domain_report(df: pd.DataFrame, domain: str, out: Path, suffix: str,
                           title=f"{domain}: adherence to style, successful trials", log=False),
     ]
     lines += ["## Plots", ""] + [f"![{p.stem}]({p.name})" for p in pngs] + [""]
-    files.append(_write_text("\n".join(lines) + "\n", out / f"summary{suffix}.md"))
+    files.append(atomic.write_text(out / f"summary{suffix}.md", "\n".join(lines) + "\n"))
     return files + pngs
 

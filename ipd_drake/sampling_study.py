@@ -83,7 +83,7 @@ from pydrake.multibody.parsing import LoadModelDirectivesFromString, ProcessMode
 from pydrake.multibody.plant import CoulombFriction
 from pydrake.planning import RobotDiagramBuilder
 
-from ipd_drake import resources
+from ipd_drake import atomic, resources
 from ipd_drake.constraints import ProjectionOptions
 from ipd_drake.demonstrations import Demonstration
 from ipd_drake.keyframes import ConfigurationKde
@@ -598,15 +598,7 @@ def load_published_results(path: str | os.PathLike) -> pd.DataFrame:
 # --------------------------------------------------------------------------- output
 def write_table_atomically(table: pd.DataFrame, path: str | os.PathLike) -> Path:
     """Writes a CSV through a temporary file in the same folder and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    try:
-        table.to_csv(tmp, index=False)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return atomic.write_csv(table, path)
 
 
 def format_table(table: pd.DataFrame) -> str:
@@ -680,13 +672,9 @@ def plot_sampling_study(tables: pd.DataFrame | Sequence[pd.DataFrame], path: str
     fig.suptitle(title or "Domain I: time to sample constraint-compliant points vs. bias "
                           "(paper Fig. 6 layout)", fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, path)
+        with atomic.replacing(path) as tmp:
+            fig.savefig(tmp, format="png")
     finally:
         plt.close(fig)
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return Path(path)

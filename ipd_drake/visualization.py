@@ -24,6 +24,7 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 
+from ipd_drake import atomic
 from ipd_drake.sawyer import build_robot_diagram
 
 _logger = logging.getLogger(__name__)
@@ -117,11 +118,7 @@ def draw_cylinder_region(meshcat: Meshcat, path: str, *, X_WC: RigidTransform, r
 
 def export_static_html(meshcat: Meshcat, filename: str | os.PathLike) -> Path:
     """Writes the current scene and recording as one HTML file that opens without a server."""
-    filename = Path(filename)
-    filename.parent.mkdir(parents=True, exist_ok=True)
-    tmp = filename.with_name(".tmp-" + filename.name)
-    tmp.write_text(meshcat.StaticHtml(), encoding="utf-8")
-    tmp.replace(filename)
+    filename = atomic.write_text(filename, meshcat.StaticHtml())
     _logger.info(f"wrote {filename} ({filename.stat().st_size / 1e6:.1f} MB)")
     return filename
 
