@@ -70,7 +70,6 @@ import json
 import logging
 import math
 import os
-import textwrap
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -88,7 +87,7 @@ from ipd_drake.constraints import ProjectionOptions
 from ipd_drake.demonstrations import Demonstration
 from ipd_drake.keyframes import ConfigurationKde
 from ipd_drake.sampling import BiasedSampler, IdentityFeatureMap, UniformJointSampler
-from ipd_drake.sawyer import SAWYER_URL, SawyerKinematics, make_collision_checker
+from ipd_drake.sawyer import SawyerKinematics, make_collision_checker, sawyer_alone_directives
 from ipd_drake.tsr import Tsr
 from ipd_drake.tsr_constraint import TsrConstraint, project_to_tsr
 
@@ -116,17 +115,7 @@ COLUMNS = ("task", "bias_fraction", "seconds", "compliant_points", "candidates",
 
 #: The scene: the Sawyer alone, its base welded at z = 0.9 m (a ground slab is added by
 #: :func:`build_domain1_kinematics` for optional collision checks).
-DOMAIN1_SCENE_DIRECTIVES = textwrap.dedent(f"""\
-    directives:
-    - add_model:
-        name: sawyer
-        file: {SAWYER_URL}
-    - add_weld:
-        parent: world
-        child: sawyer::base
-        X_PC:
-          translation: [0, 0, {ROBOT_BASE_HEIGHT_M}]
-    """)
+DOMAIN1_SCENE_DIRECTIVES = sawyer_alone_directives(ROBOT_BASE_HEIGHT_M)
 
 
 # --------------------------------------------------------------------------- tasks

@@ -38,16 +38,26 @@ _logger = logging.getLogger(__name__)
 SAWYER_URL = "package://ipd_drake_models/robots/sawyer/sawyer.urdf"
 #: Sawyer welded at the world origin in front of a table.
 TABLETOP_SCENE_URL = "package://ipd_drake_models/scenes/sawyer_tabletop.dmd.yaml"
-#: Directives for the robot alone, base welded at the world origin (model instance "sawyer").
-SAWYER_ALONE_DIRECTIVES = textwrap.dedent(f"""\
+
+
+def sawyer_alone_directives(base_height_m: float = 0.0) -> str:
+    """Directives for the robot alone (model instance "sawyer"), base welded at (0, 0, z)."""
+    weld = (f"""
+        X_PC:
+          translation: [0, 0, {float(base_height_m)!r}]""" if base_height_m else "")
+    return textwrap.dedent(f"""\
     directives:
     - add_model:
         name: sawyer
         file: {SAWYER_URL}
     - add_weld:
         parent: world
-        child: sawyer::base
+        child: sawyer::base{weld}
     """)
+
+
+#: Directives for the robot alone, base welded at the world origin (model instance "sawyer").
+SAWYER_ALONE_DIRECTIVES = sawyer_alone_directives()
 #: Name of the robot's model instance in our scenes.
 DEFAULT_MODEL_INSTANCE = "sawyer"
 #: The arm joints, in planning-state order.
