@@ -30,7 +30,12 @@ _logger = logging.getLogger(__name__)
 
 
 class SmppProblem(Protocol):
-    """What sequencing needs from a domain (see ipd_drake.domains.planar_problem)."""
+    """What sequencing needs from a domain (see ipd_drake.domains.planar_problem).
+
+    Optionally a domain also has ``planning_constraint_for_set(ids)``: the constraint segments
+    are planned on (e.g. inequality bands narrowed by a margin, as the pouring problem does);
+    without it segments are planned on ``constraint_for_set(ids)``.
+    """
 
     nq: int
     start: np.ndarray
