@@ -316,7 +316,10 @@ def cmd_evaluate_biased_sampling(args: argparse.Namespace) -> int:
 
     from ipd_drake import sampling_study as study
 
-    overrides = {"check_collisions": args.check_collisions, "time_limit_s": args.time_limit}
+    overrides = {"check_collisions": not args.no_collision_checks,
+                 "time_limit_s": args.time_limit}
+    if args.candidate_check is not None:
+        overrides["candidate_check"] = args.candidate_check
     if args.tolerance is not None:
         overrides["tolerance"] = args.tolerance
     if args.max_iterations is not None:
@@ -352,9 +355,10 @@ def cmd_evaluate_biased_sampling(args: argparse.Namespace) -> int:
               f"{short_source}")
     print(f"demonstrations: {len(demos)} from {source}; projection {args.projection}: "
           f"tolerance {options.tolerance:g}, at most {options.max_iterations} iterations, "
-          f"damping {options.damping:g}, step <= {options.max_step_rad:g} rad, travel <= "
-          f"{options.max_travel_rad:g} rad; collision checks "
-          f"{'on' if options.check_collisions else 'off'}")
+          f"damping {options.damping:g}, step {options.step_fraction:g} x, <= "
+          f"{options.max_step_rad:g} rad, travel <= {options.max_travel_rad:g} rad; collision "
+          f"checks " + (f"on (candidates checked first: {options.candidate_check})"
+                        if options.check_collisions else "off"))
     print(study.format_table(table))
     ratios = study.speedup_ratios(table)
     for f in (0.2, 1.0):
@@ -541,14 +545,19 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     b.add_argument("--projection", choices=["default", "protocol", "paper"],
                    default="default",
                    help="default: tolerance 1e-3, 100 iterations; protocol: the paper's 0.1 "
-                        "and 500; paper: protocol + the authors' damping, 0.1 rad steps and "
-                        "2 rad travel limit")
+                        "and 500; paper: the authors' sampler (protocol + their damping, "
+                        "0.25 fractional steps, rejection at joint limits, every candidate "
+                        "collision-checked first)")
     b.add_argument("--tolerance", type=_positive_float, default=None, metavar="TOL",
                    help="override the preset's tolerance per TSR row (m / rad)")
     b.add_argument("--max-iterations", type=int, default=None, metavar="N",
                    help="override the preset's projection iteration limit")
-    b.add_argument("--check-collisions", action="store_true",
-                   help="also require collision-free points (self and ground; off by default)")
+    b.add_argument("--no-collision-checks", action="store_true",
+                   help="count converged projections without checking collisions (by default "
+                        "points must be collision-free: self, head, pedestal and ground)")
+    b.add_argument("--candidate-check", choices=["none", "uniform", "all"], default=None,
+                   help="candidates collision-checked before projection (default: the "
+                        "preset's; default preset: uniform, paper: all)")
     b.add_argument("--time-limit", type=_positive_float, default=1000.0, metavar="S",
                    help="stop a level after S seconds (the paper's cap: 1000)")
     b.add_argument("--repeats", type=int, default=1, metavar="R",

@@ -148,6 +148,9 @@ class ProjectionOptions:
     damping: float = 1e-6
     # Largest step norm per iteration (configuration units); inf = no limit.
     max_step: float = float("inf")
+    # Fraction of the damped least-squares step taken per iteration (dimensionless, in (0, 1]);
+    # the authors' projection took 0.25 of it.
+    step_fraction: float = 1.0
     # Give up when the configuration moves farther than this from the start (configuration
     # units); inf = no limit. CBiRRT2 rejects projections that travel far from the sample.
     max_travel: float = float("inf")
@@ -218,6 +221,8 @@ def project(q0: np.ndarray, constraint: ManifoldConstraint, *,
         dq = -(Jw.T @ y)
         if inv_w is not None:
             dq = dq * inv_w
+        if options.step_fraction != 1.0:
+            dq *= options.step_fraction
         norm = float(np.linalg.norm(dq))
         if norm > options.max_step:
             dq *= options.max_step / norm

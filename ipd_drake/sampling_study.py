@@ -40,19 +40,28 @@ rotation about the vertical. See :func:`task_tsr`.
 
 **Compliant** = the projection converged (every bounded displacement row within the
 tolerance) inside the joint limits (``project_to_tsr`` clips each iterate to the limits, and the
-result is checked again), and, only with ``check_collisions=True``, collision-free (self-collision
-of the capsule model and a ground slab with its top at z = 0; off by default, as in the paper's
-protocol description).
+result is checked again) and the point is collision-free: no self-collision of the capsule model,
+no contact with the robot's head and pedestal (part of the Sawyer model), none with a ground slab
+whose top is at z = 0. That is what the authors' sampler counted (their TSR-constrained state
+space validated every candidate before projecting it and the projected point after), and what a
+planner needs from a point. ``check_collisions=False`` counts converged projections only.
+
+**Candidate checks** (``candidate_check``): a candidate in collision mostly projects into
+collision, so checking it first saves its projection. 63 % of uniform draws collide (the head
+and the pedestal are most of it), while KDE draws lie around collision-free demonstrations
+(0.5 % collide), so by default only uniform candidates are checked first ("uniform"); "all" is
+the authors' order, "none" checks only the projected points.
 
 **Projection presets** (:data:`PROJECTION_PRESETS`): ``"protocol"`` is the paper's tolerance 0.1
 (m or rad, per displacement row; the authors tested the 2-norm of the displacement against 0.1)
 and at most 500 iterations; ``"default"`` is tolerance 1e-3 (1 mm / 1 mrad, what a constrained
-planner needs) and at most 100 iterations; ``"paper"`` adds the authors' heavy damping, small
-steps and travel limit to the protocol's numbers. With our efficient steps the upright
-constraint is easy from uniform candidates too (2-4 iterations, ~100 % converge), so the
-time to N points cannot fall below (1 - f) times its unbiased value at bias fraction f (a
-1.25x speed-up at most at 20 %); the paper's larger gains need projections whose cost grows with
-the distance to the manifold and that often fail from far away, as theirs did (``"paper"``).
+planner needs) and at most 100 iterations; ``"paper"`` is the authors' sampler: the protocol's
+numbers with their heavy damping, fractional step, travel limit, rejection at the joint limits
+and a collision check of every candidate. With our efficient steps the upright constraint is
+easy from uniform candidates (2-4 iterations, ~100 % converge); what makes uniform sampling
+slow is that most uniform candidates, or their projections, collide. At bias fraction f the time
+to N points cannot fall below what the (1 - f) uniform share costs alone: with a share p of
+uniform candidates becoming compliant, the speed-up is at most 1 + f / ((1 - f) p).
 
 **Timing**: wall-clock seconds (``time.perf_counter``) of drawing + projecting + checking, from
 the first draw to the N-th compliant point; the KDE is fitted before the clock starts.
@@ -99,7 +108,7 @@ DOMAIN_NAME = "biased-sampling"
 TASK_NAMES = ("orientation", "glue")
 #: Height of the robot base above the world origin (and the ground) in Domain I (m).
 ROBOT_BASE_HEIGHT_M = 0.9
-#: The ground slab (top face at z = 0) for optional collision checks: side and thickness (m).
+#: The ground slab (top face at z = 0) of the collision checks: side and thickness (m).
 GROUND_SIZE_M = 6.0
 GROUND_THICKNESS_M = 0.2
 #: The glue recordings' tool point P in E = right_hand (m): 0.137 m along E's z
@@ -111,10 +120,11 @@ PAPER_BANDWIDTH = 0.1
 COLUMNS = ("task", "bias_fraction", "seconds", "compliant_points", "candidates",
            "mean_iterations", "cpu_seconds", "kde_candidates", "compliant_from_kde",
            "success_rate", "mean_iterations_compliant", "capped", "repeats", "seconds_min",
-           "seconds_max", "seed", "tolerance", "max_iterations", "check_collisions")
+           "seconds_max", "seed", "tolerance", "max_iterations", "check_collisions",
+           "candidate_check")
 
 #: The scene: the Sawyer alone, its base welded at z = 0.9 m (a ground slab is added by
-#: :func:`build_domain1_kinematics` for optional collision checks).
+#: :func:`build_domain1_kinematics` for the collision checks).
 DOMAIN1_SCENE_DIRECTIVES = sawyer_alone_directives(ROBOT_BASE_HEIGHT_M)
 
 
@@ -211,9 +221,14 @@ def make_domain1_collision_checker():
 
 
 # --------------------------------------------------------------------------- options
+#: Which candidates are checked for collisions before they are projected (see
+#: :class:`SamplingStudyOptions`).
+CANDIDATE_CHECKS = ("none", "uniform", "all")
+
+
 @dataclasses.dataclass(frozen=True)
 class ProjectionPreset:
-    """Settings of the projection (fields as in :class:`SamplingStudyOptions`)."""
+    """Settings of the projection protocol (fields as in :class:`SamplingStudyOptions`)."""
 
     # Per bounded displacement row: |row| <= tolerance (m for x/y/z, rad for roll/pitch/yaw).
     tolerance: float
@@ -223,30 +238,37 @@ class ProjectionPreset:
     damping: float = 1e-6
     # Largest joint step per iteration (rad, 2-norm).
     max_step_rad: float = 1.0
+    # Fraction of the damped step taken per iteration (dimensionless, in (0, 1]).
+    step_fraction: float = 1.0
     # Give up when the iterate is farther than this from the candidate (rad, 2-norm).
     max_travel_rad: float = math.inf
     # Give up when an iterate leaves the joint limits (the authors did) instead of clipping.
     reject_at_limits: bool = False
+    # Candidates checked for collisions before projection: "none", "uniform" or "all".
+    candidate_check: str = "uniform"
 
 
 #: Named projection presets.
 #:
 #: * ``"default"``: tolerance 1e-3 (1 mm / 1 mrad), at most 100 iterations, nearly undamped
 #:   Gauss-Newton steps of at most 1 rad: what a constrained planner needs, efficiently.
+#:   Uniform candidates in collision are rejected before projection.
 #: * ``"protocol"``: the paper's protocol numbers, tolerance 0.1 and at most 500 iterations,
 #:   with our default step.
-#: * ``"paper"``: the authors' projection as closely as :class:`ProjectionOptions` expresses it
-#:   (their ``project_config``): tolerance 0.1, 500 iterations, their damping delta = 0.75
-#:   (lambda = 0.5625), their rejection of iterates more than 2 rad (4 x q_step 0.5) from the
-#:   candidate, and a 0.1 rad step cap standing in for their fractional step (0.25 x the damped
-#:   step; a step fraction is not an option of :func:`ipd_drake.constraints.project`). Its
-#:   iteration count grows with the candidate's distance from the manifold, as theirs does.
-#:   Their joint-limit rejection is not reproduced (iterates are clipped to the limits).
+#: * ``"paper"``: the authors' Domain I sampler as closely as :class:`ProjectionOptions`
+#:   expresses it (their ``project_config`` called from their TSR-constrained state space):
+#:   tolerance 0.1, 500 iterations, their damping delta = 0.75 (lambda = 0.5625) and fractional
+#:   step (0.25 of the damped step), their rejection of iterates that leave the joint limits or
+#:   move more than 4 x q_step (q_step 3 rad there: 12 rad) from the candidate, and their
+#:   collision check of every candidate before projecting it. Its iteration count grows with
+#:   the candidate's distance from the manifold, as theirs does. Not reproduced: their test of
+#:   the 2-norm of the displacement (ours bounds every row).
 PROJECTION_PRESETS = {
     "default": ProjectionPreset(tolerance=1e-3, max_iterations=100),
     "protocol": ProjectionPreset(tolerance=0.1, max_iterations=500),
     "paper": ProjectionPreset(tolerance=0.1, max_iterations=500, damping=0.5625,
-                              max_step_rad=0.1, max_travel_rad=2.0, reject_at_limits=True),
+                              max_step_rad=math.inf, step_fraction=0.25, max_travel_rad=12.0,
+                              reject_at_limits=True, candidate_check="all"),
 }
 
 
@@ -262,6 +284,8 @@ class SamplingStudyOptions:
     damping: float = PROJECTION_PRESETS["default"].damping
     # Largest joint step per projection iteration (rad, 2-norm); inf = none.
     max_step_rad: float = PROJECTION_PRESETS["default"].max_step_rad
+    # Fraction of the damped step taken per projection iteration (in (0, 1]).
+    step_fraction: float = PROJECTION_PRESETS["default"].step_fraction
     # Give up a candidate whose iterate moves farther than this from it (rad); inf = never.
     max_travel_rad: float = PROJECTION_PRESETS["default"].max_travel_rad
     # Give up a candidate whose iterate leaves the joint limits (True) instead of clipping it.
@@ -271,8 +295,14 @@ class SamplingStudyOptions:
     # Candidates drawn per batch (draws are vectorised; the count of projected candidates stops
     # exactly at the N-th compliant point, so results do not depend on it beyond the draws).
     batch_size: int = 64
-    # Also require collision-free points (self-collision + ground); off as in the protocol.
-    check_collisions: bool = False
+    # Require collision-free points (the robot with its head and pedestal, and the ground), as
+    # the authors' sampler did; False counts every converged projection.
+    check_collisions: bool = True
+    # With check_collisions, which candidates are checked before they are projected (those in
+    # collision are given up unprojected): "none" (only the projected point is checked),
+    # "uniform" (the uniform draws, 63 % of which collide; KDE draws lie around collision-free
+    # demonstrations, so checking them costs more than it saves) or "all" (the authors' sampler).
+    candidate_check: str = PROJECTION_PRESETS["default"].candidate_check
     # Stop a level after this many seconds (the paper capped at 1000 s); inf = never.
     time_limit_s: float = math.inf
     # Stop a level after this many candidates; 0 = no limit.
@@ -295,6 +325,11 @@ class SamplingStudyOptions:
                 raise ValueError(f"{name} must be a positive number; got {value!r}")
         if not (self.damping >= 0 and math.isfinite(self.damping)):
             raise ValueError(f"damping must be >= 0; got {self.damping!r}")
+        if not (isinstance(self.step_fraction, (int, float)) and 0 < self.step_fraction <= 1):
+            raise ValueError(f"step_fraction must be in (0, 1]; got {self.step_fraction!r}")
+        if self.candidate_check not in CANDIDATE_CHECKS:
+            raise ValueError(f"candidate_check must be one of {', '.join(CANDIDATE_CHECKS)}; "
+                             f"got {self.candidate_check!r}")
         for name, lowest in (("max_iterations", 1), ("batch_size", 1), ("max_candidates", 0)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
@@ -305,6 +340,7 @@ class SamplingStudyOptions:
         """The :class:`ProjectionOptions` (tolerance_scale 1: the constraint has the tolerance)."""
         return ProjectionOptions(tolerance_scale=1.0, max_iterations=int(self.max_iterations),
                                  damping=float(self.damping), max_step=float(self.max_step_rad),
+                                 step_fraction=float(self.step_fraction),
                                  max_travel=float(self.max_travel_rad),
                                  reject_outside_box=bool(self.reject_at_limits))
 
@@ -419,6 +455,8 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
     max_candidates = int(options.max_candidates) or math.inf
     compliant = candidates = iterations = compliant_iterations = 0
     kde_candidates = compliant_from_kde = 0
+    check_uniform = checker is not None and options.candidate_check in ("uniform", "all")
+    check_kde = checker is not None and options.candidate_check == "all"
     capped = False
     cpu0 = time.process_time()
     t0 = time.perf_counter()
@@ -426,9 +464,15 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
         Q, from_kde = sampler.sample_with_sources(rng, int(options.batch_size))
         before = compliant
         for q, biased in zip(Q, from_kde.tolist(), strict=True):
-            result = project_to_tsr(q, constraint, kinematics, options=projection)
             candidates += 1
             kde_candidates += biased
+            if (check_kde if biased else check_uniform) \
+                    and not checker.CheckConfigCollisionFree(q=q):
+                if candidates >= max_candidates:
+                    capped = True
+                    break
+                continue
+            result = project_to_tsr(q, constraint, kinematics, options=projection)
             iterations += result.iterations
             ok = (result.success and bool(np.all(result.q >= lower))
                   and bool(np.all(result.q <= upper))
@@ -542,7 +586,9 @@ def run_sampling_study(task: str, demos: Sequence[Demonstration], *, points: int
         row = _combine_runs(level_runs)
         row.update(seed=int(seed), tolerance=float(options.tolerance),
                    max_iterations=int(options.max_iterations),
-                   check_collisions=bool(options.check_collisions))
+                   check_collisions=bool(options.check_collisions),
+                   candidate_check=(options.candidate_check if options.check_collisions
+                                    else "none"))
         rows.append(row)
     return pd.DataFrame(rows, columns=list(COLUMNS))
 

@@ -26,6 +26,18 @@ def test_protocol_and_projection():
     assert mut.is_satisfied(c, r.q)
 
 
+def test_step_fraction_takes_that_share_of_the_step():
+    c = Circle()
+    one = mut.project(np.array([3.0, 0.0]), c,
+                      options=mut.ProjectionOptions(max_iterations=1, step_fraction=0.25))
+    # One Gauss-Newton step from (3, 0) lands on (1, 0); a quarter of it on (2.5, 0).
+    np.testing.assert_allclose(one.q, [2.5, 0.0], atol=1e-6)
+    full = mut.project(np.array([3.0, 0.0]), c)
+    quarter = mut.project(np.array([3.0, 0.0]), c,
+                          options=mut.ProjectionOptions(step_fraction=0.25))
+    assert full.success and quarter.success and quarter.iterations > full.iterations
+
+
 def test_projection_respects_box_and_reports_failure():
     c = Circle()
     r = mut.project(np.array([2.0, 0.0]), c, lower=np.array([1.5, -1.0]),

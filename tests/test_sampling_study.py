@@ -124,6 +124,47 @@ def test_tiny_study(kinematics, orientation_demos):
     assert set(ratios) == {1.0} and ratios[1.0] > 0
 
 
+def test_compliant_points_are_collision_free(kinematics, orientation_demos, monkeypatch):
+    """Every counted point is collision-free; candidates checked first are never projected."""
+    checker = mut.make_domain1_collision_checker()
+    constraint = mut.TsrConstraint(kinematics, mut.task_tsr("orientation"),
+                                   tolerance=(1e-3, 1e-3))
+    uniform_sampler = mut.make_biased_sampler(orientation_demos, kinematics, 0.0)
+    real_project = mut.project_to_tsr
+    rows = {}
+    for check in mut.CANDIDATE_CHECKS:
+        starts, converged = [], []
+
+        def recording_project(q0, *args, starts=starts, converged=converged, **kwargs):
+            result = real_project(q0, *args, **kwargs)
+            starts.append(np.array(q0))
+            if result.success:
+                converged.append(result.q)
+            return result
+
+        monkeypatch.setattr(mut, "project_to_tsr", recording_project)
+        row = mut.run_bias_level("orientation", uniform_sampler, constraint, kinematics,
+                                 points=15, rng=np.random.default_rng(5), checker=checker,
+                                 options=mut.SamplingStudyOptions(candidate_check=check))
+        rows[check] = row
+        assert row["compliant_points"] == 15
+        if check == "none":
+            assert len(starts) == row["candidates"]
+        else:  # uniform candidates in collision were given up before projection
+            assert len(starts) < row["candidates"]
+            assert all(checker.CheckConfigCollisionFree(q=q) for q in starts)
+        # The 15 counted points are exactly the collision-free converged projections.
+        assert sum(checker.CheckConfigCollisionFree(q=q) for q in converged) == 15
+    monkeypatch.setattr(mut, "project_to_tsr", real_project)
+    off = mut.run_sampling_study("orientation", orientation_demos, points=15,
+                                 bias_fractions=(0.0,), seed=5, kinematics=kinematics,
+                                 options=mut.SamplingStudyOptions(check_collisions=False))
+    assert off["candidate_check"].iloc[0] == "none" and not off["check_collisions"].iloc[0]
+    # Without collision checks nearly every uniform candidate converges; with them most of the
+    # uniform candidates (or their projections) hit the robot's head, pedestal or itself.
+    assert off["success_rate"].iloc[0] > 0.9 > 0.6 > rows["none"]["success_rate"]
+
+
 def test_glue_study_and_limits(kinematics):
     demos = generate_sawyer_pose_demonstrations("glue", rng=np.random.default_rng(0),
                                                 options=SHORT_DEMO, kinematics=kinematics)
@@ -157,8 +198,14 @@ def test_presets():
     default = mut.SamplingStudyOptions()
     assert (default.tolerance, default.max_iterations) == (1e-3, 100)
     assert mut.SamplingStudyOptions.from_preset("protocol", max_iterations=7).max_iterations == 7
-    paper = mut.SamplingStudyOptions.from_preset("paper").projection_options()
-    assert (paper.damping, paper.max_step, paper.max_travel) == (0.5625, 0.1, 2.0)
+    paper_options = mut.SamplingStudyOptions.from_preset("paper")
+    paper = paper_options.projection_options()
+    assert (paper.damping, paper.step_fraction, paper.max_travel) == (0.5625, 0.25, 12.0)
+    assert paper.reject_outside_box and paper_options.candidate_check == "all"
+    assert default.check_collisions and default.candidate_check == "uniform"
+    for bad in ({"candidate_check": "some"}, {"step_fraction": 0.0}, {"step_fraction": 1.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            mut.SamplingStudyOptions(**bad).validate()
     with pytest.raises(ValueError, match="unknown projection preset"):
         mut.SamplingStudyOptions.from_preset("fast")
 

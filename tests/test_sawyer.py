@@ -291,3 +291,44 @@ def test_kinematics_of_one_arm_in_a_larger_plant(kinematics):
     q = mut.POURING_START_Q
     assert arm_b.X_WE(q).IsNearlyEqualTo(kinematics.X_WE(q), 1e-12)
     np.testing.assert_allclose(arm_b.jacobian(q), kinematics.jacobian(q), atol=1e-12)
+
+
+def test_head_and_pedestal_are_part_of_the_model(self_checker):
+    """The arm collides with the robot's head (on right_l0) and its pedestal (on the base)."""
+    plant = self_checker.plant()
+    kinematics = mut.SawyerKinematics(plant)
+
+    def closest_pair(q):
+        clearance = self_checker.CalcRobotClearance(q, 0.3)
+        k = int(np.argmin(clearance.distances()))
+        names = {plant.get_body(clearance.robot_indices()[k]).name(),
+                 plant.get_body(clearance.other_indices()[k]).name()}
+        return names, float(clearance.distances()[k])
+
+    # The hand above the head: right_l6 inside the head sphere, higher than right_l0's capsule.
+    over_head = np.array([2.3, 0.0, 0.0, -2.1, 1.0, -1.1, 2.0])
+    assert kinematics.p_WE(over_head)[2] > 0.55
+    assert not self_checker.CheckConfigCollisionFree(over_head)
+    assert closest_pair(over_head)[0] == {"right_l0", "right_l6"}
+    # The arm hanging straight down along the pedestal column.
+    down = np.array([0.0, 1.57, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert not self_checker.CheckConfigCollisionFree(down)
+    assert closest_pair(down)[0] == {"base", "right_l4"}
+    # The pedestal column ends at the base plane: right_l0 keeps 4 cm above it at q = 0.
+    _, distance = closest_pair(np.zeros(7))
+    assert distance > 0.02
+
+
+@pytest.mark.shared_data
+def test_recorded_demonstrations_do_not_collide_with_the_robot(shared_data, self_checker):
+    """The kinesthetic recordings (real robot) are free of the model's own geometry."""
+    from ipd_drake.importers import load_demonstrations
+
+    folders = [("domain3_pouring", f"participant_{i}", "pouring") for i in (1, 2, 3)]
+    folders += [("domain1_biased_sampling", task, "biased-sampling")
+                for task in ("orientation", "glue_application")]
+    for domain, folder, name in folders:
+        for demo in load_demonstrations(shared_data / domain / folder, domain=name):
+            Q = np.asarray(demo.configurations)[::5]
+            free = [self_checker.CheckConfigCollisionFree(q) for q in Q]
+            assert all(free), (demo.source_file, int(np.argmin(free)) * 5)

@@ -21,6 +21,16 @@
   fitted axis (capsules are symmetric, so the axis sign is irrelevant). Visuals repeat the collision
   shapes with colours, so what you see is what the collision checker uses.
 
+  The rest of the robot is part of the model too, because the arm can hit it: the head (a sphere
+  of radius 0.18 m on right_l0, centred on the j0 axis 0.3765 m above right_l0, so the head pan
+  does not matter) and, on the base frame, the pedestal column, the controller box behind it and
+  the pedestal feet (boxes and the column placed as in Rethink's sawyer_description collision
+  model). The column there has radius 0.18 m and reaches 0.02 m above the base; here it is
+  0.135 m, the largest radius no recorded demonstration row penetrates (participant 2 of the
+  pouring data brings right_l3 to 4.5 cm inside a 0.18 m column, and our capsules are already
+  conservative), and it ends at the base plane, under right_arm_base_link's own cylinder. The base geometry is fixed
+  to the world with the base, so it only collides with the moving links.
+
   Inertial values are rough nominal figures (masses close to the real links, inertias of solid
   shapes of similar size). They are NOT identified parameters: ipd_drake plans kinematically and
   does not rely on them.
@@ -31,7 +41,9 @@
   SceneGraphCollisionChecker: q = 0 and the pouring start configuration are collision-free (closest
   non-adjacent pairs: right_l4/right_l6 22 mm at q = 0, right_l0/right_l2 79 mm at the start), no
   non-adjacent pair collides in every configuration, and no row of the shared demonstrations
-  self-collides. About 26 % of uniformly random configurations self-collide with these capsules.
+  collides with the robot itself (the closest: right_l3 3.8 mm from the pedestal column). About
+  26 % of uniformly random configurations self-collide among the arm's capsules alone; with the
+  head and the pedestal, 62 % collide.
 -->
 <robot name="sawyer" xmlns:drake="http://drake.mit.edu">
 
@@ -47,7 +59,37 @@
 
   <!-- ================================================================ links -->
 
-  <link name="base"/>
+  <!-- The stand and body under and behind the arm (the pedestal column, the controller box and the
+       pedestal feet), fixed to the base frame: dimensions as in Rethink's sawyer_description. -->
+  <link name="base">
+    <visual>
+      <origin xyz="-0.02 0 -0.30" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.135" length="0.60"/></geometry>
+      <material name="sawyer_grey"/>
+    </visual>
+    <collision name="pedestal_cylinder">
+      <origin xyz="-0.02 0 -0.30" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.135" length="0.60"/></geometry>
+    </collision>
+    <visual>
+      <origin xyz="-0.325 0 -0.38" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.40 0.53"/></geometry>
+      <material name="sawyer_grey"/>
+    </visual>
+    <collision name="controller_box">
+      <origin xyz="-0.325 0 -0.38" rpy="0 0 0"/>
+      <geometry><box size="0.22 0.40 0.53"/></geometry>
+    </collision>
+    <visual>
+      <origin xyz="-0.1225 0 -0.758" rpy="0 0 0"/>
+      <geometry><box size="0.77 0.70 0.31"/></geometry>
+      <material name="sawyer_black"/>
+    </visual>
+    <collision name="pedestal_feet">
+      <origin xyz="-0.1225 0 -0.758" rpy="0 0 0"/>
+      <geometry><box size="0.77 0.70 0.31"/></geometry>
+    </collision>
+  </link>
 
   <link name="right_arm_base_link">
     <inertial>
@@ -80,6 +122,17 @@
     <collision name="right_l0_capsule">
       <origin xyz="0.016 -0.006 0.163" rpy="0.03501 0.28187 0"/>
       <geometry><capsule radius="0.126" length="0.159"/></geometry>
+    </collision>
+    <!-- The head (display), on the head_pan axis 0.2965 m above right_l0 and 0.08 m higher; a
+         sphere centred on the j0 axis, so it is the same whatever the head pan. -->
+    <visual>
+      <origin xyz="0 0 0.3765" rpy="0 0 0"/>
+      <geometry><sphere radius="0.18"/></geometry>
+      <material name="sawyer_black"/>
+    </visual>
+    <collision name="head_sphere">
+      <origin xyz="0 0 0.3765" rpy="0 0 0"/>
+      <geometry><sphere radius="0.18"/></geometry>
     </collision>
   </link>
 
