@@ -560,8 +560,8 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
                         "preset's; default preset: uniform, paper: all)")
     b.add_argument("--time-limit", type=_positive_float, default=1000.0, metavar="S",
                    help="stop a level after S seconds (the paper's cap: 1000)")
-    b.add_argument("--repeats", type=int, default=1, metavar="R",
-                   help="runs per level, interleaved; the table reports the median seconds (1)")
+    b.add_argument("--repeats", type=int, default=3, metavar="R",
+                   help="runs per level, interleaved; the table reports the median seconds (3)")
     b.add_argument("--seed", type=int, default=0)
     b.add_argument("--out", default="out/evaluate_biased_sampling")
     return parser, subparsers
