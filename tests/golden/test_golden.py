@@ -1,0 +1,51 @@
+"""Golden trials: the evaluate commands give the stored trials.csv, bit for bit.
+
+The files beside this test were written by ``evaluate planar --trials 2 --seed 0`` (the three
+built-in synthetic participants) and ``evaluate pouring --participants synthetic_1 synthetic_2
+--trials 1 --seed 0`` (both obstacle conditions) before the package was reorganised into method
+layers and domain folders; every column but the wall-clock ``planning_time_s`` must stay the
+same. Regenerate them only for a change that is meant to alter results, and say why in the
+commit.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ipd_drake.cli import main
+
+GOLDEN = Path(__file__).resolve().parent
+
+
+def _compare(out: Path, name: str) -> None:
+    got = pd.read_csv(out / "trials.csv").drop(columns="planning_time_s")
+    want = pd.read_csv(GOLDEN / f"{name}_trials.csv")
+    assert list(got.columns) == list(want.columns)
+    assert len(got) == len(want)
+    for column in want.columns:
+        a, b = got[column], want[column]
+        if pd.api.types.is_float_dtype(b):
+            np.testing.assert_allclose(a.to_numpy(float), b.to_numpy(float), rtol=1e-12,
+                                       atol=0.0, equal_nan=True, err_msg=column)
+        else:
+            assert a.fillna("").astype(str).tolist() == b.fillna("").astype(str).tolist(), column
+
+
+@pytest.mark.slow
+def test_evaluate_planar_matches_golden(tmp_path):
+    out = tmp_path / "planar"
+    assert main(["evaluate", "planar", "--trials", "2", "--seed", "0", "--workers", "2",
+                 "--out", str(out)]) == 0
+    _compare(out, "planar")
+
+
+@pytest.mark.slow
+def test_evaluate_pouring_matches_golden(tmp_path):
+    out = tmp_path / "pouring"
+    assert main(["evaluate", "pouring", "--participants", "synthetic_1", "synthetic_2",
+                 "--trials", "1", "--seed", "0", "--workers", "2", "--out", str(out)]) == 0
+    _compare(out, "pouring")
