@@ -42,3 +42,28 @@ def write_csv(table, path: str | os.PathLike) -> Path:
     with replacing(path) as tmp:
         table.to_csv(tmp, index=False)
     return Path(path)
+
+
+def output_folder(path: str | os.PathLike, *, flag: str = "--out") -> Path:
+    """Creates (if needed) and returns a writable output folder, or explains why it cannot.
+
+    Raises:
+        ValueError: ``path`` is empty, is a file, lies under a file, or cannot be created or
+            written; the message names ``flag`` and the path.
+    """
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise ValueError(f"{flag}: give a folder (got an empty path)")
+    folder = Path(text)
+    if folder.exists() and not folder.is_dir():
+        raise ValueError(f"{flag} {folder}: is a file, not a folder")
+    for parent in folder.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ValueError(f"{flag} {folder}: {parent} is a file, not a folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"{flag} {folder}: cannot create the folder ({e.strerror or e})") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {folder}: the folder is not writable")
+    return folder

@@ -1,7 +1,7 @@
 """Trials per minute of the batch engine on the planar domain, with 1 and 2 (or K) workers.
 
 Runs the same planar batch (built-in synthetic demonstrations, one participant) once per worker
-count through :func:`ipd_drake.batch.evaluate` (local worker processes, SQLite store in a
+count through :func:`ipd_drake.evaluation.batch.evaluate` (local worker processes, SQLite store in a
 temporary folder) and prints, side by side: the wall time, the worker start-up (until the first
 result), the steady-state rate (trials between the first and the last result) and the overall
 rate. The speed-up is the ratio of the steady-state rates; start-up is paid once per run.
@@ -22,13 +22,12 @@ import sys
 import tempfile
 import time
 
-from ipd_drake import batch
-from ipd_drake.experiments import (
-    PlanarBatchTask,
+from ipd_drake.domains.planar.experiment import (
     PlanarEvaluationConfig,
+    build_task,
     load_planar_participants,
-    trial_keys,
 )
+from ipd_drake.evaluation import batch
 
 
 def bench(workers: int, *, task, keys) -> dict:
@@ -66,11 +65,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.test:
         args.trials, args.ip_method, args.sampling = 2, ["KF"], ["biased"]
-    config = PlanarEvaluationConfig(synthetic_participants=1, seed=args.seed)
-    demos = load_planar_participants(config)
-    task = PlanarBatchTask.create(demos, base_seed=args.seed)
-    keys = trial_keys(list(demos), samplings=args.sampling, ip_methods=args.ip_method,
-                      trials=args.trials)
+    config = PlanarEvaluationConfig(synthetic_participants=1, seed=args.seed,
+                                    samplings=args.sampling, ip_methods=args.ip_method,
+                                    trials=args.trials)
+    task, keys = build_task(config, load_planar_participants(config))
     print(f"planar batch: {len(keys)} trials ({', '.join(args.sampling)} x "
           f"{', '.join(args.ip_method)} x {args.trials}), {os.cpu_count()} CPU(s), "
           f"load average before {os.getloadavg()[0]:.2f}")

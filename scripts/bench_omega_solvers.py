@@ -4,7 +4,7 @@
 Candidates come from the real demonstrations' constraint transitions when
 ``../shared/data/domain3_pouring`` is present (per transition A -> B: the set A | B and the
 configuration of the tick on the side whose active set is A | B), otherwise from perturbed
-projections of random configurations (:func:`ipd_drake.omega_arm.near_intersection_candidates`).
+projections of random configurations (:func:`ipd_drake.omega.robot.near_intersection_candidates`).
 Every configuration (solver x formulation x constraint back end) solves the same points: OO from
 the candidates, and with ``--methods OO CO`` also CO from uniform candidates (one seeded draw per
 point, shared by all configurations). Printed per configuration: success rate under its
@@ -27,19 +27,23 @@ from pathlib import Path
 
 import numpy as np
 
-from ipd_drake import sawyer
-from ipd_drake.domains.pouring import PouringConstraints, PouringConstraintsConfig
-from ipd_drake.importers_sawyer import load_sawyer_published
-from ipd_drake.intersection import OmegaOptions
-from ipd_drake.omega_arm import (
-    PAPER_ACCEPTANCE,
+from ipd_drake.domains.pouring.constraints import PouringConstraints, PouringConstraintsConfig
+from ipd_drake.domains.pouring.scene import (
     POURING_OBSTACLE_SCENE_URL,
     POURING_SCENE_URL,
-    ArmOmegaOptimizer,
+    ROBOT_MODEL_INSTANCES,
+)
+from ipd_drake.lfd.importers.sawyer import load_sawyer_published
+from ipd_drake.omega.points import OmegaOptions
+from ipd_drake.omega.robot import (
+    PAPER_ACCEPTANCE,
+    RobotOmegaOptimizer,
     available_solvers,
     near_intersection_candidates,
 )
-from ipd_drake.optimization import SOLVER_NAMES, SolverConfig
+from ipd_drake.omega.solvers import SOLVER_NAMES, SolverConfig
+from ipd_drake.robots import sawyer
+from ipd_drake.robots.scenes import build_robot_diagram
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "domain3_pouring"
 SCENES = {"pouring": POURING_SCENE_URL, "pouring_obstacle": POURING_OBSTACLE_SCENE_URL}
@@ -84,10 +88,16 @@ def main() -> int:
     rng = np.random.default_rng(args.seed)
     load_start = os.getloadavg()
 
-    diagram = sawyer.build_robot_diagram(scene_text=sawyer.SAWYER_ALONE_DIRECTIVES)
+    diagram = build_robot_diagram(scene_text=sawyer.SAWYER_ALONE_DIRECTIVES)
     constraints = PouringConstraints(sawyer.SawyerKinematics(diagram.plant()),
                                      PouringConstraintsConfig.planner_side())
-    base = ArmOmegaOptimizer(SCENES[args.scene], constraints)
+    def optimizer(**kwargs) -> RobotOmegaOptimizer:
+        return RobotOmegaOptimizer(kinematics=constraints.kinematics,
+                                   constraint_for_set=constraints.constraint_for_set,
+                                   scene=SCENES[args.scene],
+                                   robot_model_instances=ROBOT_MODEL_INSTANCES, **kwargs)
+
+    base = optimizer()
     if args.synthetic or not SHARED.is_dir():
         count = 3 if args.test else (args.points or 40)
         points = [(ids, q, f"synthetic {k}") for k, (ids, q, _) in enumerate(
@@ -113,9 +123,8 @@ def main() -> int:
     optimizers = {}
     for _, formulation, backend in configs:
         if (formulation, backend) not in optimizers:
-            optimizers[formulation, backend] = ArmOmegaOptimizer(
-                SCENES[args.scene], constraints, formulation=formulation,
-                constraint_backend=backend, checker=base.checker,
+            optimizers[formulation, backend] = optimizer(
+                formulation=formulation, constraint_backend=backend, checker=base.checker,
                 acceptance_tolerance=PAPER_ACCEPTANCE if formulation == "groove" else None)
     print(f"points: {len(points)} from {source}; scene {args.scene}; constraints planner-side "
           f"(tilt 0.12 rad, centring +-0.02 m, strict tolerance 1e-3)")

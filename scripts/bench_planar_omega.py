@@ -19,11 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ipd_drake.experiments import (
+from ipd_drake.domains.planar.experiment import (
     PlanarEvaluationConfig,
+    build_task,
     load_planar_participants,
-    run_planar_batch,
 )
+from ipd_drake.evaluation import batch
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "domain2_planar"
 
@@ -38,19 +39,20 @@ def main() -> int:
     args = parser.parse_args()
     trials = 2 if args.test else args.trials
     if args.synthetic or not SHARED.is_dir():
-        config = PlanarEvaluationConfig(trials=trials, seed=args.seed)
+        config = PlanarEvaluationConfig(trials=trials, seed=args.seed,
+                                        ip_methods=["OO", "CO"])
         source = "built-in synthetic demonstrations"
     else:
         config = PlanarEvaluationConfig(demos=str(SHARED), participants=args.participants,
-                                        trials=trials, seed=args.seed)
+                                        trials=trials, seed=args.seed, ip_methods=["OO", "CO"])
         source = str(SHARED)
     demos = load_planar_participants(config)
     print(f"demonstrations: {source}; participants {', '.join(demos)}; {trials} trials per "
           "participant and sampling; biased and uniform sampling")
     t0 = time.perf_counter()
     # OO and CO interleaved per participant so machine load affects both alike.
-    df = run_planar_batch(demos, samplings=["biased", "uniform"], ip_methods=["OO", "CO"],
-                          trials=trials, base_seed=args.seed)
+    task, keys = build_task(config, demos)
+    df = batch.evaluate(task, keys, out_dir=None, workers=0).trials
     wall = time.perf_counter() - t0
     print(f"{'method':6} {'trials':>6} {'success %':>9} {'mean s':>8} {'median s':>8} "
           f"{'max s':>7}")

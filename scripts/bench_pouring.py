@@ -24,18 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ipd_drake.domains.pouring_problem import PouringProblem, PouringProblemConfig
-from ipd_drake.experiments import TrialKey
-from ipd_drake.experiments_pouring import (
+from ipd_drake.domains.pouring.experiment import (
     PouringEvaluationConfig,
-    find_pouring_reference,
-    fit_pouring_model,
+    PouringTask,
     load_pouring_participants,
     paper_problem_config,
-    pouring_goal,
-    pouring_planner_options,
-    run_pouring_trial,
+    paper_smoothing,
 )
+from ipd_drake.evaluation.trials import TrialKey
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "domain3_pouring"
 
@@ -58,25 +54,21 @@ def main() -> int:
     print(f"participant {participant} ({len(demos)} demonstrations, "
           f"{'synthetic' if not config.demos else config.demos}); {trials} OO trial(s) per "
           "obstacle condition, biased sampling")
-    ours_opts = pouring_planner_options()
-    paper_opts = pouring_planner_options(paper=True)
+    ours = config.sequencing_options()
+    paper = dataclasses.replace(ours, smoothing=paper_smoothing())
     if args.test:
-        paper_opts = dataclasses.replace(paper_opts, smoothing_time_s=0.5)
+        paper.smoothing.time_s = 0.5
+    tasks = {"ours": PouringTask({participant: demos}, ours, base_seed=args.seed),
+             "paper": PouringTask({participant: demos}, paper, base_seed=args.seed,
+                                  problem=paper_problem_config(False))}
+    states = {name: task.setup() for name, task in tasks.items()}
     times: dict[str, list[float]] = {"ours": [], "paper": []}
     success: dict[str, list[bool]] = {"ours": [], "paper": []}
     for obstacle in ("yes", "no"):
-        setups = {"ours": (PouringProblem(PouringProblemConfig(obstacle=obstacle == "yes")),
-                           ours_opts),
-                  "paper": (PouringProblem(paper_problem_config(obstacle == "yes")),
-                            paper_opts)}
-        for name, (problem, options) in setups.items():
-            model = fit_pouring_model(demos, problem)
-            goal = pouring_goal(problem, demos, model)
-            reference = find_pouring_reference(by_participant, problem)
-            for t in range(trials):
-                key = TrialKey("pouring", participant, "biased", "OO", obstacle, t)
-                row = run_pouring_trial(key, base_seed=args.seed, problem=problem, model=model,
-                                        goal=goal, reference=reference, options=options)
+        for t in range(trials):
+            key = TrialKey("pouring", participant, "biased", "OO", obstacle, t)
+            for name, task in tasks.items():  # interleaved: machine load affects both alike
+                row = task.run_trial(states[name], key)
                 times[name].append(row["planning_time_s"])
                 success[name].append(bool(row["success"]))
                 print(f"  {name:5} obstacle={obstacle} trial {t}: success={row['success']} "

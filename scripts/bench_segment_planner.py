@@ -3,11 +3,11 @@
 
 The problem is the wall scene (``models/scenes/sawyer_wall.dmd.yaml``): the Sawyer holds a cup
 and carries it, upright, from one side of a wall on the table to the other
-(``ipd_drake.primitives.WALL_START_Q`` -> ``WALL_GOAL_Q``). Planners:
+(``ipd_drake.robots.wall_scene.WALL_START_Q`` -> ``WALL_GOAL_Q``). Planners:
 
 * ``cbirrt``: :func:`ipd_drake.planning.cbirrt.cbirrt` with the callables of
-  :func:`ipd_drake.primitives.make_arm_primitives` (projection by
-  :func:`ipd_drake.constraints.project`, collision by the SceneGraphCollisionChecker).
+  :func:`ipd_drake.robots.primitives.make_primitives` (projection by
+  :func:`ipd_drake.manifolds.constraints.project`, collision by the SceneGraphCollisionChecker).
 * ``ompl-pj``: OMPL 2.0.1 ``ProjectedStateSpace`` + ``RRTConnect``.
 * ``ompl-tb``: OMPL 2.0.1 ``TangentBundleStateSpace`` + ``RRTConnect`` (range = rho_s, as
   OMPL's ConstrainedPlanningCommon demo does for atlas-type spaces).
@@ -15,7 +15,7 @@ and carries it, upright, from one side of a wall on the table to the other
   (tilt <= ``--band-deg``), which OMPL cannot express.
 
 Same problem for all: OMPL gets an ``ob.Constraint`` subclass whose ``function``/``jacobian`` call
-the very :class:`~ipd_drake.tsr_constraint.TsrConstraint` our planner projects onto, and a state
+the very :class:`~ipd_drake.manifolds.pose.TsrConstraint` our planner projects onto, and a state
 validity checker that calls our ``is_valid_fn`` (joint limits + CheckConfigCollisionFree).
 
 Band -> equality. OMPL needs an equality constraint F(q) = 0 of fixed codimension (it builds
@@ -62,12 +62,12 @@ import time
 
 import numpy as np
 
-from ipd_drake import primitives, sawyer
-from ipd_drake.constraints import ProjectionOptions
+from ipd_drake.manifolds.constraints import ProjectionOptions
+from ipd_drake.manifolds.pose import TsrConstraint
+from ipd_drake.manifolds.tsr import Tsr
 from ipd_drake.planning.cbirrt import CbirrtOptions, cbirrt
 from ipd_drake.planning.smoothing import path_length
-from ipd_drake.tsr import Tsr
-from ipd_drake.tsr_constraint import TsrConstraint
+from ipd_drake.robots import held_objects, primitives, sawyer, scenes, wall_scene
 
 OURS = "cbirrt"
 OURS_BAND = "cbirrt-band"
@@ -131,8 +131,8 @@ class Problem:
     kinematics: sawyer.SawyerKinematics
     constraint: CountingConstraint  # the equality (theta = 0) upright TSR
     band_constraint: CountingConstraint  # the band (theta = band) upright TSR
-    primitives: primitives.ArmPrimitives
-    band_primitives: primitives.ArmPrimitives
+    primitives: primitives.PlannerPrimitives
+    band_primitives: primitives.PlannerPrimitives
     start: np.ndarray
     goal: np.ndarray
     args: argparse.Namespace
@@ -146,13 +146,13 @@ def upright_tsr(theta_rad: float) -> Tsr:
     """
     inf = math.inf
     bounds = [[-inf, inf]] * 3 + [[-theta_rad, theta_rad]] * 2 + [[-math.pi, math.pi]]
-    return Tsr(None, primitives.CUP_IN_HAND.inverse(), bounds, name=f"upright<={theta_rad:g}")
+    return Tsr(None, held_objects.CUP_IN_HAND.inverse(), bounds, name=f"upright<={theta_rad:g}")
 
 
 def build_problem(args) -> Problem:
-    diagram = sawyer.build_robot_diagram(scene=primitives.WALL_SCENE_URL)
-    checker = sawyer.make_collision_checker(
-        diagram, model_instance_names=primitives.WALL_SCENE_ROBOT_INSTANCES,
+    diagram = scenes.build_robot_diagram(scene=wall_scene.WALL_SCENE_URL)
+    checker = scenes.make_collision_checker(
+        diagram, model_instance_names=wall_scene.WALL_SCENE_ROBOT_INSTANCES,
         edge_step_size=args.edge_step)
     kinematics = sawyer.SawyerKinematics(checker.plant())
     row_tol = args.tolerance / math.sqrt(2.0)
@@ -161,16 +161,16 @@ def build_problem(args) -> Problem:
     band = CountingConstraint(TsrConstraint(kinematics, upright_tsr(math.radians(args.band_deg)),
                                             tolerance=(1e-3, row_tol)))
     options = ProjectionOptions(tolerance_scale=1.0, max_iterations=args.projection_iterations)
-    prims = primitives.make_arm_primitives(checker, kinematics, equality,
+    prims = primitives.make_primitives(checker, kinematics, equality,
                                            step_size=args.step_size,
                                            edge_step_size=args.edge_step,
                                            projection_options=options)
-    band_prims = primitives.make_arm_primitives(checker, kinematics, band,
+    band_prims = primitives.make_primitives(checker, kinematics, band,
                                                 step_size=args.step_size,
                                                 edge_step_size=args.edge_step,
                                                 projection_options=options)
-    start = np.array(primitives.WALL_START_Q)
-    goal = np.array(primitives.WALL_GOAL_Q)
+    start = np.array(wall_scene.WALL_START_Q)
+    goal = np.array(wall_scene.WALL_GOAL_Q)
     for name, q in (("start", start), ("goal", goal)):
         if not prims.is_valid_fn(q):
             raise RuntimeError(f"the wall problem's {name} is invalid (collision / limits)")

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+from testing_paths import SHARED_DATA
 
 
 @pytest.fixture
@@ -16,7 +13,7 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture
-def shared_data() -> Path:
+def shared_data():
     """../shared/data beside the repository; the test is skipped when it is missing."""
     if not SHARED_DATA.is_dir():
         pytest.skip(f"needs the authors' published data at {SHARED_DATA} (not present)")

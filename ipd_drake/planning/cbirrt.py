@@ -16,8 +16,6 @@ Determinism: every random draw comes from the ``rng`` passed in, so the same see
 ``max_time_s`` -- the wall-clock limit is the only non-deterministic stop.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import logging
 import math
@@ -59,11 +57,15 @@ _INITIAL_TREE_CAPACITY = 1024
 
 @dataclasses.dataclass
 class CbirrtOptions:
-    """Options of :func:`cbirrt`. Distances are in the units of ``distance_fn``."""
+    """Options of :func:`cbirrt`. Distances are in the units of ``distance_fn``.
 
-    # Largest distance of one extension step (configuration-metric units). The paper uses 10 px
-    # for the planar domain and 0.35 rad for the arm.
-    step_size: float = 10.0
+    There is no default step: it depends on the metric (the paper uses 10 px for the planar
+    agent and 0.35 rad for an arm). Take the robot's or domain's defaults, e.g.
+    :func:`ipd_drake.robots.sawyer.planner_defaults`.
+    """
+
+    # Largest distance of one extension step (configuration-metric units).
+    step_size: float
     # Iterations (one target draw + one extension + one connection attempt each).
     max_iterations: int = 5000
     # Wall-clock limit (s); the only non-deterministic stop.
@@ -79,8 +81,8 @@ class CbirrtOptions:
     # Before sampling, try one constrained extension straight from start to goal (no random
     # draw); when it arrives the path is that extension (0 iterations).
     try_direct_connection: bool = True
-    # Cap on the steps of one constrained extension. 250 steps of the default 10 px cross the
-    # planar world's diagonal (about 2060 px); for a 7-DOF arm at 0.35 rad it is never binding.
+    # Cap on the steps of one constrained extension. 250 steps of 10 px cross the planar
+    # world's diagonal (about 2060 px); for a 7-DOF arm at 0.35 rad it is never binding.
     max_extension_steps: int = 250
     # A step shorter than this fraction of step_size counts as no progress (dimensionless).
     min_step_fraction: float = 0.01
@@ -313,7 +315,7 @@ def _as_configuration(q, name: str) -> np.ndarray:
 
 def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance_fn: DistanceFn,
            steer_fn: SteerFn, project_fn: ProjectFn, is_valid_fn: ValidFn,
-           is_edge_valid_fn: EdgeValidFn, options: CbirrtOptions | None = None,
+           is_edge_valid_fn: EdgeValidFn, options: CbirrtOptions,
            rng: np.random.Generator) -> PlanResult:
     """Plans from start to goal on one constraint manifold with CBiRRT2.
 
@@ -339,7 +341,7 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
             identity when unconstrained), None when projection fails.
         is_valid_fn: ``is_valid_fn(q) -> bool``, bounds / joint limits / collision.
         is_edge_valid_fn: ``is_edge_valid_fn(q1, q2) -> bool``, collision along the edge.
-        options: planner options; CbirrtOptions() when None.
+        options: planner options (the step depends on the metric: no default).
         rng: the source of every random draw.
 
     Returns:
@@ -352,7 +354,6 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
         TypeError: rng is not a numpy Generator.
     """
     t0 = time.perf_counter()
-    options = CbirrtOptions() if options is None else options
     options.validate()
     start = _as_configuration(start, "start")
     goal = _as_configuration(goal, "goal")

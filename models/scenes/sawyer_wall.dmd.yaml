@@ -11,10 +11,10 @@
 # The cup (radius 0.04 m, height 0.12 m, frame at its centre, z along its axis) is welded to
 # `sawyer::right_hand` in a side grasp: its axis along the hand's +x, its centre 0.10 m out along
 # the hand's +z (where a gripper's fingers would hold it; no gripper is modelled). Same pose as
-# ipd_drake.primitives.CUP_IN_HAND (X_EC) and as the cup of pouring.dmd.yaml. The collision
+# ipd_drake.robots.primitives.CUP_IN_HAND (X_EC) and as the cup of pouring.dmd.yaml. The collision
 # checker must count the cup as part of the robot: build it with
-# model_instance_names=("sawyer", "cup") (ipd_drake.primitives.WALL_SCENE_ROBOT_INSTANCES).
-# Endpoints of the problem: ipd_drake.primitives.WALL_START_Q / WALL_GOAL_Q.
+# model_instance_names=("sawyer", "cup") (ipd_drake.robots.primitives.WALL_SCENE_ROBOT_INSTANCES).
+# Endpoints of the problem: ipd_drake.robots.primitives.WALL_START_Q / WALL_GOAL_Q.
 directives:
 - add_model:
     name: sawyer

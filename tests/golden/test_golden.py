@@ -4,8 +4,10 @@ The files beside this test were written by ``evaluate planar --trials 2 --seed 0
 built-in synthetic participants) and ``evaluate pouring --participants synthetic_1 synthetic_2
 --trials 1 --seed 0`` (both obstacle conditions) before the package was reorganised into method
 layers and domain folders; every column but the wall-clock ``planning_time_s`` must stay the
-same. Regenerate them only for a change that is meant to alter results, and say why in the
-commit.
+same. The tests raise the per-segment time limit (600 s): none of the stored trials stopped by
+the clock, and a limit a loaded machine can hit would make a failure's reason ("timeout"
+instead of "max_iterations") depend on the load. Regenerate the files only for a change that is
+meant to alter results, and say why in the commit.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ def _compare(out: Path, name: str) -> None:
 def test_evaluate_planar_matches_golden(tmp_path):
     out = tmp_path / "planar"
     assert main(["evaluate", "planar", "--trials", "2", "--seed", "0", "--workers", "2",
-                 "--out", str(out)]) == 0
+                 "--segment-time-limit", "600", "--out", str(out)]) == 0
     _compare(out, "planar")
 
 
@@ -47,5 +49,6 @@ def test_evaluate_planar_matches_golden(tmp_path):
 def test_evaluate_pouring_matches_golden(tmp_path):
     out = tmp_path / "pouring"
     assert main(["evaluate", "pouring", "--participants", "synthetic_1", "synthetic_2",
-                 "--trials", "1", "--seed", "0", "--workers", "2", "--out", str(out)]) == 0
+                 "--trials", "1", "--seed", "0", "--workers", "2", "--segment-time-limit", "600",
+                 "--out", str(out)]) == 0
     _compare(out, "pouring")

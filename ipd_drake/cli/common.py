@@ -1,0 +1,248 @@
+"""What every ``ipd-drake`` command shares: flag types, evaluate and batch flags, the batch run.
+
+Domain commands (``ipd_drake/domains/<domain>/cli.py``) are thin: parse, load the config, call
+one package function, print. They build their flags from here so every command spells them the
+same way, with the defaults taken from the domain's config (never copied).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+# Exit codes: 2 for bad input (files, paths, flags, configs), like argparse's usage errors; 1
+# for a planning failure; 130 after Ctrl-C.
+EXIT_INPUT_ERROR = 2
+EXIT_FAILURE = 1
+EXIT_INTERRUPTED = 130
+
+Command = Callable[[argparse.Namespace], int]
+
+
+# --------------------------------------------------------------------------- flag types
+def positive_float(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number, got {text!r}")
+    return value
+
+
+def non_negative_float(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return value
+
+
+def fraction(text: str) -> float:
+    """An argparse type: a number in [0, 1]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1], got {text!r}")
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """An argparse type: an integer >= 1."""
+    value = non_negative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+# --------------------------------------------------------------------------- parser building
+def add_group(subparsers: argparse._SubParsersAction, name: str, help: str
+              ) -> argparse._SubParsersAction:
+    """Adds a command group (e.g. ``demos``) and returns the action to add its commands to."""
+    group = subparsers.add_parser(name, help=help, description=help)
+    group.set_defaults(func=None, parser=group)
+    return group.add_subparsers(title="commands", metavar="COMMAND")
+
+
+def add_command(subparsers: argparse._SubParsersAction, name: str, func: Command, help: str
+                ) -> argparse.ArgumentParser:
+    """Adds a command that runs ``func(args) -> int``; returns its parser to add arguments to."""
+    parser = subparsers.add_parser(name, help=help, description=help)
+    parser.set_defaults(func=func, parser=parser)
+    return parser
+
+
+# Evaluate flags -> config fields ("planner.max_time_s": a nested field).
+EVALUATE_FIELDS = {"demos": "demos", "participants": "participants", "trials": "trials",
+                   "sampling": "samplings", "ip_method": "ip_methods", "obstacle": "obstacles",
+                   "segment_time_limit": "planner.max_time_s", "seed": "seed",
+                   "synthetic_seed": "synthetic_seed", "synthetic_noise": "synthetic_noise_level",
+                   "trial_time_budget": "trial_time_budget_s", "out": "out"}
+
+
+def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
+                           obstacles: bool = False) -> None:
+    """The flags of an ``evaluate`` command; each left out keeps the --config / default value.
+
+    Args:
+        parser: the command's parser.
+        defaults: the domain's default config (its values go into the help texts).
+        obstacles: the domain has the obstacle condition.
+    """
+    from ipd_drake.evaluation.config import IP_METHODS, OBSTACLES
+    from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
+
+    parser.add_argument("--config", metavar="FILE.yaml",
+                        help="the evaluation as a YAML file (the fields of the domain's "
+                             "evaluation config); flags given on the command line override it")
+    parser.add_argument("--dump-config", metavar="FILE.yaml",
+                        help="write the config in use (file, then flags) to FILE.yaml and exit")
+    parser.add_argument("--demos", metavar="PATH",
+                        help="folder of participant subfolders (the subfolder name is the "
+                             "participant) or of files, published formats or ours; default: "
+                             "built-in synthetic demonstrations")
+    parser.add_argument("--participants", nargs="+", metavar="P", help="default: all found")
+    parser.add_argument("--trials", type=positive_int,
+                        help=f"per participant and condition ({defaults.trials})")
+    if obstacles:
+        parser.add_argument("--obstacle", nargs="+", choices=OBSTACLES,
+                            help="obstacle conditions (both)")
+    parser.add_argument("--sampling", nargs="+", choices=SAMPLINGS,
+                        help="sampling conditions (both)")
+    parser.add_argument("--ip-method", nargs="+", choices=IP_METHODS,
+                        help="intersection-point methods (all three)")
+    parser.add_argument("--segment-time-limit", type=positive_float, metavar="S",
+                        help="per-segment planning time limit in s (the paper's "
+                             f"{defaults.planner.max_time_s:g})")
+    parser.add_argument("--seed", type=non_negative_int, help=f"base seed ({defaults.seed})")
+    add_synthetic_arguments(parser, defaults)
+    parser.add_argument("--out", help=f"output folder ({defaults.out}): trials.db (the trial "
+                                      "store), trials.csv, summaries, plots")
+    g = parser.add_argument_group("batch engine")
+    g.add_argument("--workers", type=non_negative_int, default=None, metavar="K",
+                   help="local worker processes (default: one per available CPU; 0 runs the "
+                        "trials in this process, without crash isolation or time budget)")
+    g.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                   help="run the trials on this Dask scheduler's workers instead (needs "
+                        "ipd_drake[dask]; start workers with --nthreads 1)")
+    g.add_argument("--resume", action="store_true",
+                   help="continue the batch stored in --out: skip its finished trials")
+    g.add_argument("--overwrite", action="store_true",
+                   help="discard a batch stored in --out and start again")
+    g.add_argument("--trial-time-budget", type=positive_float, metavar="S",
+                   help="wall-clock budget of one trial in s; a trial over it is recorded as a "
+                        f"timeout failure ({defaults.trial_time_budget_s:g})")
+
+
+def add_synthetic_arguments(parser: argparse.ArgumentParser, defaults) -> None:
+    """``--synthetic-seed`` and ``--synthetic-noise``: vary the built-in demonstrators."""
+    parser.add_argument("--synthetic-seed", type=non_negative_int, metavar="S",
+                        help="seed of the synthetic demonstrators (default: the base seed)")
+    parser.add_argument("--synthetic-noise", type=non_negative_float, metavar="L",
+                        help="noise level of the synthetic demonstrators, a multiplier of "
+                             f"every human-like imperfection ({defaults.synthetic_noise_level:g};"
+                             " 0 = an ideal demonstrator)")
+
+
+def _set_field(config, dotted: str, value) -> None:
+    *parents, name = dotted.split(".")
+    target = config
+    for p in parents:
+        target = getattr(target, p)
+    setattr(target, name, value)
+
+
+def evaluation_config(args: argparse.Namespace, schema):
+    """The evaluation config: ``--config FILE`` (YAML) if given, then every flag given on top.
+
+    With ``--dump-config FILE`` the config in use is written there (the caller exits).
+
+    Raises:
+        ConfigError: the file or a flag's value is invalid (names the file or field).
+    """
+    from ipd_drake.evaluation.config import load_config
+
+    config = load_config(schema, filename=args.config) if args.config else schema()
+    for flag, field in EVALUATE_FIELDS.items():
+        value = getattr(args, flag, None)
+        if value is not None:
+            _set_field(config, field, value)
+    config.validate()
+    return config
+
+
+def dump_config_if_asked(args: argparse.Namespace, config) -> bool:
+    """Writes the config to ``--dump-config`` when given; True when it did (exit then)."""
+    if not getattr(args, "dump_config", None):
+        return False
+    from ipd_drake.evaluation.config import dump_config
+
+    path = dump_config(config, args.dump_config)
+    print(f"wrote {path}")
+    return True
+
+
+def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str,
+                      report_specs: dict | None = None):
+    """Runs a batch for an ``evaluate`` command: store in ``config.out``, progress bar, report.
+
+    Returns:
+        ``(result, exit_code)``: the :class:`ipd_drake.evaluation.batch.BatchResult` (None when
+        interrupted) and 0, or 130 after Ctrl-C (finished trials are kept; ``--resume``).
+    """
+    from ipd_drake.evaluation import batch
+    from ipd_drake.evaluation.report import write_report
+
+    if args.scheduler and args.workers is not None:
+        raise ValueError("--workers and --scheduler exclude each other")
+    out = Path(config.out)
+    try:
+        with batch.TqdmProgress(desc) as progress:
+            result = batch.evaluate(task, keys, out_dir=out, workers=args.workers,
+                                    scheduler=args.scheduler, resume=args.resume,
+                                    overwrite=args.overwrite,
+                                    time_budget_s=config.trial_time_budget_s,
+                                    progress=progress)
+    except KeyboardInterrupt:
+        print(f"interrupted: the finished trials are in {out / batch.STORE_FILE}; run the same "
+              "command with --resume to continue", file=sys.stderr)
+        return None, EXIT_INTERRUPTED
+    counts = ", ".join(f"{n} {k}" for k, n in result.counts.items() if n)
+    print(f"{result.ran} trial(s) run, {result.skipped} already finished, {result.planned} "
+          f"planned ({counts}) in {result.elapsed_s:.1f} s")
+    files = write_report(out, specs=report_specs)
+    print(f"wrote {result.trials_csv}, " + ", ".join(str(f) for f in files))
+    return result, 0
+
+
+def report_specs(domain_names) -> dict:
+    """The report specs of the named domains, from the registry."""
+    from ipd_drake import domains
+
+    out = {}
+    for name in domain_names:
+        if name in domains.REGISTRY:
+            entry = domains.get(name)
+            if entry.report_spec is not None:
+                out[name] = entry.report_spec()
+    return out

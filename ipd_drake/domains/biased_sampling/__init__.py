@@ -1,0 +1,1 @@
+"""The paper's Domain I: demonstration-biased sampling for constraint projection."""

@@ -1,0 +1,1 @@
+"""The paper's Domain II: a holonomic planar agent on explicit manifolds."""

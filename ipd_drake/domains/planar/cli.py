@@ -1,0 +1,109 @@
+"""The planar domain's commands: ``demo planar`` and ``evaluate planar``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from ipd_drake.atomic import output_folder
+from ipd_drake.cli.common import (
+    EXIT_FAILURE,
+    add_command,
+    add_evaluate_arguments,
+    add_synthetic_arguments,
+    dump_config_if_asked,
+    evaluation_config,
+    non_negative_int,
+    positive_int,
+    report_specs,
+    run_batch_command,
+)
+from ipd_drake.domains.planar.experiment import PlanarEvaluationConfig
+from ipd_drake.evaluation.config import IP_METHODS
+from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``demo planar``: demonstrations -> keyframe model -> one IPD-Relaxation run -> PNG."""
+    import numpy as np
+
+    from ipd_drake.domains.planar.experiment import run_planar_demo
+    from ipd_drake.domains.planar.plots import plot_planar_run
+    from ipd_drake.lfd.keyframes import format_sequence
+
+    out = output_folder(args.out, flag="--out")
+    config = dataclasses.replace(
+        PlanarEvaluationConfig(), demos=args.demos or "", synthetic_participants=1,
+        synthetic_demos_per_participant=args.num_demos,
+        participants=[args.participant] if args.participant else [])
+    if args.synthetic_seed is not None:
+        config.synthetic_seed = args.synthetic_seed
+    else:
+        config.seed = args.seed
+    if args.synthetic_noise is not None:
+        config.synthetic_noise_level = args.synthetic_noise
+    config.validate()
+    run = run_planar_demo(config, method=args.ip_method, sampling=args.sampling, seed=args.seed)
+    scores, plan = run.scores, run.plan
+    png = plot_planar_run(out / "planar_demo.png", domain=run.problem.domain, demos=run.demos,
+                          model=run.model, plan=plan,
+                          title=f"IPD-Relaxation ({args.ip_method}, {args.sampling}), "
+                                f"participant {run.participant}")
+    source = args.demos or (f"synthetic (noise level {config.synthetic_noise_level}, seed "
+                            f"{config.synthetic_base_seed()})")
+    print(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
+    print(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
+    for ip in plan.intersection_points:
+        print(f"  intersection {ip.constraint_ids}: {ip.method} {ip.piece or '-'} at "
+              f"x={ip.q[0]:.1f} px, y={ip.q[1]:.1f} px, theta={np.degrees(ip.q[2]):.1f} deg "
+              f"(violation {ip.violation:.3g} x tolerance)")
+    reason = scores["failure_reason"]
+    print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    if plan.success:
+        print(f"path length: {scores['path_length']:.0f} px (xy); "
+              f"{scores['path_length_paper']:.0f} (paper's x, y, theta-deg convention)")
+        print(f"A2S: {scores['a2s']:.0f}   A2F: {100 * scores['a2f']:.1f} %")
+    print(f"planning time: {scores['planning_time_s']:.3f} s")
+    print(f"figure: {png}")
+    return 0 if scores["success"] else EXIT_FAILURE
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """``evaluate planar``: the paper's Table II conditions, trials.csv, summaries and plots."""
+    from ipd_drake.domains.planar.experiment import build_task, load_planar_participants
+
+    config = evaluation_config(args, PlanarEvaluationConfig)
+    if dump_config_if_asked(args, config):
+        return 0
+    out = output_folder(config.out, flag="--out")
+    task, keys = build_task(config, load_planar_participants(config))
+    result, code = run_batch_command(args, config, task, keys, desc="planar trials",
+                                     report_specs=report_specs(["planar"]))
+    if result is not None:
+        print((out / "summary.md").read_text(encoding="utf-8"))
+    return code
+
+
+def register(groups: dict) -> None:
+    """Adds ``demo planar`` and ``evaluate planar``."""
+    defaults = PlanarEvaluationConfig()
+    p = add_command(groups["demo"], "planar", cmd_demo,
+                    "the planar domain (paper Domain II): plan one run, print a summary, write "
+                    "a PNG")
+    p.add_argument("--demos", metavar="PATH", help="real demonstrations instead of synthetic "
+                   "ones (a file, a folder, or a folder of participant folders)")
+    p.add_argument("--participant", help="which participant of --demos (default: the first)")
+    p.add_argument("--num-demos", type=positive_int,
+                   default=defaults.synthetic_demos_per_participant,
+                   help="synthetic demonstrations "
+                        f"({defaults.synthetic_demos_per_participant})")
+    add_synthetic_arguments(p, defaults)
+    p.add_argument("--ip-method", default="OO", choices=IP_METHODS,
+                   help="intersection-point method (OO)")
+    p.add_argument("--sampling", default="biased", choices=SAMPLINGS)
+    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--out", default="out/demo_planar", help="output folder for the PNG")
+    e = add_command(groups["evaluate"], "planar", cmd_evaluate,
+                    "the planar domain: trials.csv, summary.csv, summary.md (Table II layout)")
+    add_evaluate_arguments(e, defaults)
+

@@ -1,0 +1,1 @@
+"""The paper's Domain III: pouring with a Sawyer on implicit manifolds."""

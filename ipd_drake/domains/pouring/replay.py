@@ -1,0 +1,65 @@
+"""Meshcat replay of a pouring run: the trajectory, the constraint regions, keyframes."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.geometry import Meshcat, Rgba
+from pydrake.math import RigidTransform
+
+from ipd_drake.viz.meshcat import draw_box_region, draw_points, draw_polyline, publish_joint_path
+
+
+def show_pouring_result(meshcat: Meshcat, *, scene: str, path: np.ndarray, kinematics,
+                        receptacle_xy: Sequence[float], centring_half_width_m: float,
+                        min_height_m: float, keyframe_q: np.ndarray | None = None,
+                        intersection_q: np.ndarray | None = None,
+                        seconds_per_waypoint: float = 0.03) -> float:
+    """Replays a pouring trajectory with the constraint regions and keyframes drawn.
+
+    Draws the centring column over the receptacle (translucent green), the height plane
+    (translucent blue), right_hand's trace (black), transition-keyframe samples (orange) and
+    the intersection points (gold) as right_hand positions, then records the replay.
+
+    Args:
+        meshcat: the Meshcat to draw into.
+        scene: the scene directives (``package://`` URL) the path was planned in.
+        path: (M, 7) joint path (rad).
+        kinematics: SawyerKinematics of the same arm (for right_hand positions).
+        receptacle_xy, centring_half_width_m, min_height_m: the constraint geometry (m).
+        keyframe_q, intersection_q: optional (K, 7) configurations to mark.
+
+    Returns:
+        The replay's duration (s).
+    """
+    def positions(Q):
+        return np.array([kinematics.p_WE(q) for q in np.atleast_2d(Q)])
+
+    w = 2.0 * float(centring_half_width_m)
+    draw_box_region(meshcat, "constraints/centring", size=(w, w, 1.2),
+                    X_WB=RigidTransform([receptacle_xy[0], receptacle_xy[1], 0.3]),
+                    rgba=Rgba(0.2, 0.8, 0.3, 0.25))
+    draw_box_region(meshcat, "constraints/height", size=(0.8, 1.5, 0.002),
+                    X_WB=RigidTransform([0.75, 0.0, float(min_height_m)]),
+                    rgba=Rgba(0.2, 0.5, 1.0, 0.2))
+    draw_polyline(meshcat, "trajectory/right_hand", positions(path))
+    if keyframe_q is not None and len(keyframe_q):
+        draw_points(meshcat, "keyframes", positions(keyframe_q), radius=0.012)
+    if intersection_q is not None and len(intersection_q):
+        draw_points(meshcat, "intersection_points", positions(intersection_q), radius=0.02,
+                    rgba=Rgba(1.0, 0.85, 0.0, 1.0))
+    return publish_joint_path(meshcat, path=path, scene=scene,
+                              seconds_per_waypoint=seconds_per_waypoint)
+
+
+def show_pouring_run(meshcat: Meshcat, run) -> float:
+    """Replays a :class:`~ipd_drake.domains.pouring.experiment.PouringDemoRun` (its plan must
+    have succeeded) with its constraint regions, keyframes and intersection points."""
+    c = run.problem.config.constraints
+    keyframes = np.vstack([t.samples for t in run.model.transitions])
+    return show_pouring_result(
+        meshcat, scene=run.problem.config.scene_url, path=run.plan.path,
+        kinematics=run.problem.kinematics, receptacle_xy=c.receptacle_xy_m,
+        centring_half_width_m=c.centring_bound_m, min_height_m=c.min_height_m,
+        keyframe_q=keyframes, intersection_q=np.array([p.q for p in run.plan.intersection_points]))

@@ -1,0 +1,1106 @@
+"""Batch evaluation engine: parallel, resumable, isolated trials, on local processes or Dask.
+
+The paper's tables come from thousands of trials. This module runs them so that a researcher can
+leave a batch on a laptop or send it to a cluster and trust the outcome:
+
+* **Trial store.** Every trial has a key (a frozen dataclass such as
+  :class:`ipd_drake.evaluation.trials.TrialKey`) from which the domain derives its seed, so a result does
+  not depend on scheduling. :class:`TrialStore` keeps one row per finished trial in an embedded
+  SQLite database (``trials.db`` in the output folder; WAL journal, ``synchronous=FULL``, one
+  transaction per row). A killed run loses no finished trial and never leaves a half-written row;
+  a resumed run skips the finished ones. ``trials.csv`` is exported from the store, rows in the
+  plan's order (not in the order trials finished).
+* **Executors.** :class:`LocalExecutor` runs K worker processes (``spawn`` start method);
+  :class:`DaskExecutor` sends trials to a ``distributed`` scheduler; :class:`InProcessExecutor`
+  runs them in the calling process (debugging, tiny batches). In every case the calling process
+  is the only writer of the store.
+* **Isolation.** A trial that raises, kills its worker or exceeds its time budget becomes a
+  failure row (``failure_reason`` starting with ``error:``, ``crash:`` or ``timeout:``) and the
+  batch goes on; a crashed or timed-out local worker is replaced.
+* **Domain-agnostic.** A domain plugs in a :class:`BatchTask`: a picklable object whose
+  ``setup()`` runs once per worker process (e.g. fitting the keyframe models) and whose
+  ``run_trial(state, key)`` returns the trial's row.
+
+Typical use (see :func:`evaluate`)::
+
+    result = evaluate(task, keys, out_dir="out/eval", workers=2, resume=True,
+                      progress=TqdmProgress())
+
+What "identical" means across runs: every column of ``trials.csv`` is a deterministic function of
+the trial key and the base seed except ``planning_time_s`` (wall-clock) -- and except for trials
+stopped by a wall-clock limit (a planner's ``max_time_s``, a time budget), which are
+non-deterministic by nature.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+import multiprocessing
+import multiprocessing.connection
+import os
+import pickle
+import queue
+import signal
+import sqlite3
+import threading
+import time
+import traceback
+import uuid
+from collections import deque
+from collections.abc import Callable, Hashable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+_logger = logging.getLogger(__name__)
+
+# Outcomes of a trial. "success" and "failure" come from the trial's own row (its "success"
+# column); the others are recorded by the engine when the trial did not return a row.
+OUTCOMES = ("success", "failure", "error", "crash", "timeout")
+# Engine-recorded outcomes, which also prefix the row's failure_reason ("timeout: ...").
+ENGINE_OUTCOMES = ("error", "crash", "timeout")
+# The store's file name inside the output folder, and the exported table.
+STORE_FILE = "trials.db"
+TRIALS_CSV = "trials.csv"
+# Bumped when the store's tables change.
+SCHEMA_VERSION = 1
+
+
+class BatchError(ValueError):
+    """A batch cannot start or go on (store in use, incompatible resume, setup failed).
+
+    A ValueError, so the command line reports it as ``error: <message>`` without a traceback.
+    """
+
+
+@runtime_checkable
+class BatchTask(Protocol):
+    """A domain's trials, as the engine sees them. Must be picklable (it is sent to workers).
+
+    Attributes:
+        columns: The row's columns, in ``trials.csv`` order.
+    """
+
+    columns: Sequence[str]
+
+    def fingerprint(self) -> dict[str, Any]:
+        """JSON-serialisable description of everything that affects a trial's result.
+
+        Stored with the batch; ``resume`` refuses a store whose fingerprint differs (another base
+        seed, other demonstrations, other planner options). The set of trial keys is not part of
+        it: a resumed batch may add trials or conditions.
+        """
+        ...
+
+    def setup(self) -> Any:
+        """Builds the per-worker state (e.g. fitted models); called once per worker process."""
+        ...
+
+    def run_trial(self, state: Any, key: Any) -> dict[str, Any]:
+        """Runs one trial and returns its row (the ``columns`` keys, JSON-serialisable values).
+
+        May raise; the engine records the exception as the trial's failure.
+        """
+        ...
+
+    def failure_row(self, key: Any, reason: str) -> dict[str, Any]:
+        """The row of a trial that produced none (raised, crashed, timed out): pessimistic
+        values (``success`` False, NaN metrics) and ``reason`` as its failure reason."""
+        ...
+
+
+def key_id(key: Any) -> str:
+    """The store's identifier of a trial key: canonical JSON of the dataclass's fields."""
+    if not dataclasses.is_dataclass(key) or isinstance(key, type):
+        raise TypeError(f"a trial key must be a dataclass instance, got {type(key).__name__}")
+    return json.dumps(dataclasses.asdict(key), sort_keys=True, separators=(",", ":"),
+                      default=_json_default)
+
+
+def row_outcome(row: Mapping[str, Any]) -> str:
+    """One of :data:`OUTCOMES` for a row: from its failure_reason prefix, else its success."""
+    reason = str(row.get("failure_reason") or "")
+    for outcome in ENGINE_OUTCOMES:
+        if reason.startswith(outcome + ":"):
+            return outcome
+    success = row.get("success", False)
+    if isinstance(success, str):
+        success = success.strip().lower() == "true"
+    elif isinstance(success, float) and math.isnan(success):
+        success = False
+    return "success" if bool(success) else "failure"
+
+
+@dataclasses.dataclass
+class TrialResult:
+    """One finished trial, as the executors hand it to the store."""
+
+    # key_id(key) and the key itself.
+    key_id: str
+    key: Any
+    # One of OUTCOMES.
+    outcome: str
+    # The row (the task's columns); for engine outcomes, task.failure_row(key, reason).
+    row: dict[str, Any]
+    # Wall-clock time of the trial seen by the executor (s), dispatch to result.
+    elapsed_s: float
+    # The worker that ran it (e.g. "local-1", a Dask worker address).
+    worker: str = ""
+    # Traceback or other detail for engine outcomes (kept in the store, not in trials.csv).
+    detail: str = ""
+
+
+@dataclasses.dataclass
+class BatchProgress:
+    """The state of a batch, handed to the progress callback after every trial.
+
+    Attributes:
+        done: Finished planned trials (those of earlier runs included).
+        total: Planned trials.
+        counts: Finished planned trials by outcome (every key of OUTCOMES).
+        skipped: Trials finished by earlier runs (skipped by this one).
+        result: The trial just finished (None for the first call, before any trial).
+    """
+
+    done: int
+    total: int
+    counts: dict[str, int]
+    skipped: int
+    result: TrialResult | None = None
+
+
+ProgressFn = Callable[[BatchProgress], None]
+ResultFn = Callable[[TrialResult], None]
+
+
+def _json_default(value: Any) -> Any:
+    if hasattr(value, "item") and callable(value.item):  # numpy scalars
+        return value.item()
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, (set, frozenset, tuple)):
+        return list(value)
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")
+
+
+def _dumps(value: Any) -> str:
+    # allow_nan: NaN / inf round-trip (Python's json reads them back); floats are repr'd exactly.
+    return json.dumps(value, allow_nan=True, default=_json_default, separators=(",", ":"))
+
+
+def _canonical(value: Any) -> Any:
+    """JSON round trip, so fingerprints compare equal however they were built."""
+    return json.loads(json.dumps(value, sort_keys=True, allow_nan=True, default=_json_default))
+
+
+# ----------------------------------------------------------------------------- trial store
+
+
+class TrialStore:
+    """One row per finished trial in SQLite: durable, single-writer, resumable.
+
+    Tables: ``meta`` (schema version, the task's fingerprint and columns), ``plan`` (the planned
+    keys, in order; rewritten by every run) and ``trials`` (key_id, outcome, the row as JSON,
+    elapsed time, worker, detail, finish time). Every :meth:`record` is one committed
+    transaction with ``synchronous=FULL``: once it returns, the row survives a SIGKILL (and a
+    power cut); a row is either entirely there or not at all.
+
+    Open it with :meth:`open`; while open, an exclusive lock (``trials.db.lock``) keeps a second
+    run off the same folder.
+    """
+
+    def __init__(self, connection: sqlite3.Connection, path: Path | None,
+                 columns: Sequence[str], lock_file: Any = None):
+        self._conn = connection
+        self.path = path
+        self.columns = list(columns)
+        self._lock_file = lock_file
+
+    # -- opening
+    @classmethod
+    def open(cls, path: str | os.PathLike | None, *, fingerprint: Mapping[str, Any],
+             columns: Sequence[str], resume: bool = False, overwrite: bool = False
+             ) -> TrialStore:
+        """Opens (or creates) the store.
+
+        Args:
+            path: The database file (e.g. ``out/trials.db``); None keeps it in memory.
+            fingerprint: The task's fingerprint (see :meth:`BatchTask.fingerprint`).
+            columns: The task's row columns.
+            resume: Continue a store holding finished trials (its fingerprint must match).
+            overwrite: Discard an existing store first.
+
+        Raises:
+            BatchError: Another run holds the store; the store holds finished trials and
+                neither ``resume`` nor ``overwrite`` was given; its fingerprint or columns
+                differ from this batch's.
+        """
+        if resume and overwrite:
+            raise BatchError("resume and overwrite exclude each other")
+        fingerprint = _canonical(dict(fingerprint))
+        if path is None:
+            conn = sqlite3.connect(":memory:")
+            store = cls(conn, None, columns)
+            store._create(fingerprint)
+            return store
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        lock_file = _lock(path)
+        try:
+            if overwrite:
+                for suffix in ("", "-wal", "-shm"):
+                    Path(str(path) + suffix).unlink(missing_ok=True)
+            existed = path.exists()
+            conn = sqlite3.connect(path, timeout=30.0)
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.execute("PRAGMA synchronous=FULL")
+            store = cls(conn, path, columns, lock_file)
+            if not existed or not store._has_meta():
+                store._create(fingerprint)
+                return store
+            store._check_compatible(fingerprint, resume=resume)
+            return store
+        except BaseException:
+            lock_file.close()
+            raise
+
+    def _has_meta(self) -> bool:
+        row = self._conn.execute(
+            "SELECT name FROM sqlite_master WHERE type='table' AND name='meta'").fetchone()
+        return row is not None
+
+    def _create(self, fingerprint: Any) -> None:
+        with self._conn:
+            self._conn.executescript("""
+                CREATE TABLE IF NOT EXISTS meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
+                CREATE TABLE IF NOT EXISTS plan (position INTEGER PRIMARY KEY,
+                                                 key_id TEXT NOT NULL UNIQUE);
+                CREATE TABLE IF NOT EXISTS trials (
+                    key_id TEXT PRIMARY KEY, outcome TEXT NOT NULL, row_json TEXT NOT NULL,
+                    elapsed_s REAL, worker TEXT, detail TEXT, finished_unix REAL NOT NULL);
+            """)
+            meta = {"schema_version": SCHEMA_VERSION, "fingerprint": fingerprint,
+                    "columns": self.columns, "created_unix": time.time()}
+            self._conn.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)",
+                                   [(k, json.dumps(v)) for k, v in meta.items()])
+
+    def meta(self) -> dict[str, Any]:
+        """The stored metadata (schema_version, fingerprint, columns, created_unix)."""
+        return {k: json.loads(v) for k, v in self._conn.execute("SELECT name, value FROM meta")}
+
+    def _check_compatible(self, fingerprint: Any, *, resume: bool) -> None:
+        meta = self.meta()
+        n = self.num_finished()
+        where = str(self.path)
+        if meta.get("schema_version") != SCHEMA_VERSION:
+            raise BatchError(f"{where}: store schema {meta.get('schema_version')} is not "
+                             f"{SCHEMA_VERSION}; use another output folder")
+        if n and not resume:
+            raise BatchError(f"{where} holds {n} finished trial(s) of an earlier run; pass "
+                             "--resume to continue it or --overwrite to discard it")
+        if not n:  # nothing worth keeping: adopt this batch's identity
+            self._create(fingerprint)
+            return
+        old = meta.get("fingerprint")
+        if old != fingerprint:
+            keys = sorted(set(old or {}) | set(fingerprint))
+            differing = [k for k in keys if (old or {}).get(k) != fingerprint.get(k)]
+            raise BatchError(f"{where} holds a different batch (differs in: "
+                             f"{', '.join(differing)}); resume it with the same settings, or "
+                             "use another output folder or --overwrite")
+        if meta.get("columns") != self.columns:
+            raise BatchError(f"{where} has columns {meta.get('columns')}, this batch "
+                             f"{self.columns}; use another output folder or --overwrite")
+
+    # -- plan and rows
+    def set_plan(self, key_ids: Sequence[str]) -> None:
+        """Replaces the planned keys (their order is the export order)."""
+        if len(set(key_ids)) != len(key_ids):
+            raise ValueError("the plan holds duplicate trial keys")
+        with self._conn:
+            self._conn.execute("DELETE FROM plan")
+            self._conn.executemany("INSERT INTO plan VALUES (?, ?)", enumerate(key_ids))
+
+    def finished_ids(self) -> set[str]:
+        """key_ids of every finished trial (planned or not)."""
+        return {r[0] for r in self._conn.execute("SELECT key_id FROM trials")}
+
+    def num_finished(self) -> int:
+        return int(self._conn.execute("SELECT COUNT(*) FROM trials").fetchone()[0])
+
+    def record(self, result: TrialResult) -> None:
+        """Commits one finished trial (one transaction). A key is never recorded twice.
+
+        Raises:
+            sqlite3.IntegrityError: The key is already recorded (an engine bug).
+        """
+        row = {c: result.row.get(c) for c in self.columns}
+        with self._conn:
+            self._conn.execute(
+                "INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (result.key_id, result.outcome, _dumps(row), float(result.elapsed_s),
+                 result.worker, result.detail, time.time()))
+
+    def records(self, *, planned_only: bool = True) -> list[dict[str, Any]]:
+        """Finished trials as dicts: row columns plus ``outcome``, ``elapsed_s``, ``worker``,
+        ``detail``; in plan order (``planned_only``) or, for all, plan order then the rest."""
+        sql = ("SELECT t.outcome, t.row_json, t.elapsed_s, t.worker, t.detail FROM trials t "
+               "JOIN plan p ON p.key_id = t.key_id ORDER BY p.position")
+        if not planned_only:
+            sql = ("SELECT t.outcome, t.row_json, t.elapsed_s, t.worker, t.detail FROM trials t "
+                   "LEFT JOIN plan p ON p.key_id = t.key_id "
+                   "ORDER BY p.position IS NULL, p.position, t.key_id")
+        out = []
+        for outcome, row_json, elapsed_s, worker, detail in self._conn.execute(sql):
+            rec = json.loads(row_json)
+            rec.update(outcome=outcome, elapsed_s=elapsed_s, worker=worker, detail=detail)
+            out.append(rec)
+        return out
+
+    def counts(self) -> dict[str, int]:
+        """Finished planned trials by outcome (every key of OUTCOMES)."""
+        counts = dict.fromkeys(OUTCOMES, 0)
+        for outcome, n in self._conn.execute(
+                "SELECT t.outcome, COUNT(*) FROM trials t JOIN plan p ON p.key_id = t.key_id "
+                "GROUP BY t.outcome"):
+            counts[outcome] = counts.get(outcome, 0) + int(n)
+        return counts
+
+    def to_dataframe(self, *, planned_only: bool = True) -> pd.DataFrame:
+        """The finished trials' rows (the task's columns only), in plan order."""
+        import pandas as pd
+
+        rows = self.records(planned_only=planned_only)
+        return pd.DataFrame([{c: r.get(c) for c in self.columns} for r in rows],
+                            columns=self.columns)
+
+    def export_csv(self, path: str | os.PathLike) -> Path:
+        """Writes the planned finished rows to ``path`` atomically (temp file, then rename)."""
+        from ipd_drake import atomic
+
+        return atomic.write_csv(self.to_dataframe(), path)
+
+    def close(self) -> None:
+        self._conn.close()
+        if self._lock_file is not None:
+            self._lock_file.close()
+            self._lock_file = None
+
+    def __enter__(self) -> TrialStore:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _lock(db_path: Path):
+    """An exclusive advisory lock beside the database (released by the kernel on any exit)."""
+    lock_path = Path(str(db_path) + ".lock")
+    f = open(lock_path, "a+")  # noqa: SIM115 (kept open while the store is)
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks (Windows): rely on the user
+        return f
+    try:
+        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        raise BatchError(f"{db_path} is in use by another run (lock {lock_path})") from None
+    return f
+
+
+def read_trials(directory: str | os.PathLike) -> pd.DataFrame:
+    """The trials of an output folder: from ``trials.db`` when present (so a running or killed
+    batch can be reported), else from ``trials.csv``. Rows in plan order, the task's columns."""
+    import pandas as pd
+
+    directory = Path(directory)
+    db = directory / STORE_FILE
+    if db.exists():
+        conn = sqlite3.connect(db, timeout=30.0)
+        try:
+            meta = {k: json.loads(v) for k, v in conn.execute("SELECT name, value FROM meta")}
+            store = TrialStore(conn, db, meta["columns"])
+            df = store.to_dataframe()
+            if len(df) or not (directory / TRIALS_CSV).exists():
+                return df
+        except sqlite3.DatabaseError as e:
+            raise BatchError(f"{db}: not a trial store ({e})") from e
+        finally:
+            conn.close()
+    csv = directory / TRIALS_CSV
+    if not csv.exists():
+        raise FileNotFoundError(f"{directory}: no {STORE_FILE} or {TRIALS_CSV}")
+    return pd.read_csv(csv)
+
+
+def plan_status(directory: str | os.PathLike) -> tuple[int, int] | None:
+    """``(finished, planned)`` trials of the batch stored in ``directory`` (None: no store)."""
+    db = Path(directory) / STORE_FILE
+    if not db.exists():
+        return None
+    conn = sqlite3.connect(db, timeout=30.0)
+    try:
+        planned = conn.execute("SELECT COUNT(*) FROM plan").fetchone()[0]
+        finished = conn.execute("SELECT COUNT(*) FROM trials t JOIN plan p "
+                                "ON p.key_id = t.key_id").fetchone()[0]
+    except sqlite3.DatabaseError:
+        return None
+    finally:
+        conn.close()
+    return int(finished), int(planned)
+
+
+# ----------------------------------------------------------------------------- executors
+
+
+class Executor(Protocol):
+    """Runs trials and hands every result to ``on_result`` in the calling thread."""
+
+    def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
+            time_budget_s: float | None) -> None:
+        """Runs ``trials`` (``(key_id, key)`` pairs); returns when all have a result.
+
+        Raises:
+            BatchError: The per-worker setup failed (every trial would fail the same way).
+        """
+        ...
+
+
+def _engine_result(task: BatchTask, key_id_: str, key: Any, outcome: str, message: str,
+                   *, elapsed_s: float, worker: str, detail: str = "") -> TrialResult:
+    reason = f"{outcome}: {message}"
+    return TrialResult(key_id_, key, outcome, dict(task.failure_row(key, reason)),
+                       elapsed_s, worker, detail)
+
+
+def _row_result(key_id_: str, key: Any, row: dict[str, Any], *, elapsed_s: float,
+                worker: str) -> TrialResult:
+    return TrialResult(key_id_, key, row_outcome(row), row, elapsed_s, worker)
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+class InProcessExecutor:
+    """Runs the trials one after another in the calling process (``--workers 0``).
+
+    Exceptions become ``error`` rows; there is no crash isolation and the time budget is not
+    enforced. Meant for debugging (pdb, profilers) and tiny batches.
+    """
+
+    name = "in-process"
+
+    def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
+            time_budget_s: float | None = None) -> None:
+        if not trials:
+            return
+        try:
+            state = task.setup()
+        except Exception as e:
+            raise BatchError(f"trial setup failed: {_describe(e)}") from e
+        for kid, key in trials:
+            t0 = time.perf_counter()
+            try:
+                row = task.run_trial(state, key)
+            except Exception as e:
+                on_result(_engine_result(task, kid, key, "error", _describe(e),
+                                         elapsed_s=time.perf_counter() - t0, worker=self.name,
+                                         detail=traceback.format_exc()))
+                continue
+            on_result(_row_result(kid, key, row, elapsed_s=time.perf_counter() - t0,
+                                  worker=self.name))
+
+
+def _local_worker_main(conn, task_bytes: bytes, name: str, log_level: int) -> None:
+    """A local worker: setup once, then run the trials the parent sends until told to stop.
+
+    Exits on EOF, i.e. as soon as the parent is gone (even after a SIGKILL of the parent).
+    """
+    # Ctrl-C goes to the whole process group; the parent alone handles it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Warnings and errors reach stderr; INFO only with the parent's DEBUG (--verbose).
+    logging.basicConfig(level=log_level, format=f"%(levelname)s %(name)s [{name}]: %(message)s")
+    logging.getLogger("ipd_drake").setLevel(log_level)
+    try:
+        try:
+            task = pickle.loads(task_bytes)
+            state = task.setup()
+        except Exception as e:
+            conn.send(("setup_failed", _describe(e), traceback.format_exc()))
+            return
+        conn.send(("ready", os.getpid()))
+    except (BrokenPipeError, OSError):  # the parent is gone
+        return
+    while True:
+        try:
+            message = conn.recv()
+        except (EOFError, OSError):
+            return
+        if message is None:
+            return
+        _, kid, key = message
+        t0 = time.perf_counter()
+        try:
+            row = task.run_trial(state, key)
+            reply = ("done", kid, row, time.perf_counter() - t0)
+            payload = pickle.dumps(reply)  # an unpicklable row is the trial's error
+        except Exception as e:
+            payload = pickle.dumps(("error", kid, _describe(e), traceback.format_exc(),
+                                    time.perf_counter() - t0))
+        try:
+            conn.send_bytes(payload)
+        except (BrokenPipeError, OSError):
+            return
+
+
+@dataclasses.dataclass
+class _LocalWorker:
+    name: str
+    process: Any
+    conn: Any
+    ready: bool = False
+    # (key_id, key, dispatch time from perf_counter) of the trial being run.
+    current: tuple[str, Any, float] | None = None
+
+
+def _exit_description(exitcode: int | None) -> str:
+    if exitcode is None:
+        return "the worker process died"
+    if exitcode < 0:
+        try:
+            return f"the worker process was killed by {signal.Signals(-exitcode).name}"
+        except ValueError:
+            return f"the worker process was killed by signal {-exitcode}"
+    return f"the worker process exited with code {exitcode}"
+
+
+class LocalExecutor:
+    """K worker processes on this machine, one trial at a time each.
+
+    Workers start with the ``spawn`` method (a fresh interpreter: no state or threads inherited
+    from the parent, safe with Drake's threads, the same on Linux and macOS), unpickle the task
+    and call its ``setup()`` once. The parent sends one trial at a time to an idle worker, so it
+    knows which trial each worker runs: when a worker dies, that trial is recorded as a
+    ``crash``; when a trial exceeds ``time_budget_s`` the parent kills the worker (SIGKILL: this
+    stops native code too) and records a ``timeout``. Either way a replacement worker starts.
+    """
+
+    def __init__(self, workers: int, *, start_method: str = "spawn"):
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = int(workers)
+        self.start_method = start_method
+        self.name = f"{workers} local worker process(es)"
+        self._started = 0
+
+    def _start(self, ctx, task_bytes: bytes) -> _LocalWorker:
+        self._started += 1
+        name = f"local-{self._started}"
+        parent_conn, child_conn = ctx.Pipe(duplex=True)
+        parent_level = logging.getLogger("ipd_drake").getEffectiveLevel()
+        level = logging.DEBUG if parent_level <= logging.DEBUG else logging.WARNING
+        process = ctx.Process(target=_local_worker_main,
+                              args=(child_conn, task_bytes, name, level),
+                              name=f"ipd-drake-{name}", daemon=True)
+        process.start()
+        child_conn.close()  # so the parent sees EOF when the worker dies
+        return _LocalWorker(name, process, parent_conn)
+
+    @staticmethod
+    def _stop(workers: Iterable[_LocalWorker], *, graceful: bool) -> None:
+        workers = list(workers)
+        for w in workers:
+            if graceful and w.process.is_alive():
+                try:
+                    w.conn.send(None)
+                except (BrokenPipeError, OSError):
+                    pass
+        deadline = time.monotonic() + (5.0 if graceful else 0.0)
+        for w in workers:
+            w.process.join(max(0.0, deadline - time.monotonic()))
+            if w.process.is_alive():
+                w.process.kill()
+                w.process.join(5.0)
+            w.conn.close()
+
+    def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
+            time_budget_s: float | None = None) -> None:
+        if not trials:
+            return
+        ctx = multiprocessing.get_context(self.start_method)
+        task_bytes = pickle.dumps(task)
+        pending = deque(trials)
+        count = min(self.workers, len(pending))
+        workers = [self._start(ctx, task_bytes) for _ in range(count)]
+        graceful = False
+        try:
+            while pending or any(w.current for w in workers):
+                self._dispatch(workers, pending)
+                busy = [w.current[2] for w in workers if w.current]
+                timeout = 1.0
+                if time_budget_s is not None and busy:
+                    timeout = max(0.0, min(timeout, min(busy) + time_budget_s
+                                           - time.perf_counter()))
+                ready = multiprocessing.connection.wait(
+                    [w.conn for w in workers] + [w.process.sentinel for w in workers], timeout)
+                for w in list(workers):
+                    if w.conn in ready or w.process.sentinel in ready:
+                        self._drain(task, w, on_result)
+                    if not w.process.is_alive() or w.conn.closed:
+                        workers.remove(w)
+                        self._died(task, w, on_result)
+                        if pending:
+                            workers.append(self._start(ctx, task_bytes))
+                    elif (time_budget_s is not None and w.current
+                          and time.perf_counter() - w.current[2] > time_budget_s):
+                        workers.remove(w)
+                        self._time_out(task, w, on_result, time_budget_s)
+                        if pending:
+                            workers.append(self._start(ctx, task_bytes))
+            graceful = True
+        finally:
+            self._stop(workers, graceful=graceful)
+
+    @staticmethod
+    def _dispatch(workers: list[_LocalWorker], pending: deque) -> None:
+        for w in workers:
+            if not pending:
+                return
+            if w.ready and w.current is None:
+                kid, key = pending.popleft()
+                try:
+                    w.conn.send(("run", kid, key))
+                except (BrokenPipeError, OSError):  # died meanwhile: noticed by the loop
+                    pending.appendleft((kid, key))
+                    continue
+                w.current = (kid, key, time.perf_counter())
+
+    def _drain(self, task: BatchTask, w: _LocalWorker, on_result: ResultFn) -> None:
+        """Handles every message waiting on the worker's pipe."""
+        while not w.conn.closed:
+            try:
+                if not w.conn.poll():
+                    return
+                message = pickle.loads(w.conn.recv_bytes())
+            except (EOFError, OSError):
+                w.conn.close()
+                return
+            kind = message[0]
+            if kind == "ready":
+                w.ready = True
+            elif kind == "setup_failed":
+                raise BatchError(f"trial setup failed in worker {w.name}: {message[1]}\n"
+                                 f"{message[2]}")
+            elif kind in ("done", "error"):
+                kid, key, _ = w.current
+                if message[1] != kid:  # cannot happen: one trial at a time
+                    raise RuntimeError(f"worker {w.name} answered {message[1]}, ran {kid}")
+                w.current = None
+                if kind == "done":
+                    on_result(_row_result(kid, key, message[2], elapsed_s=message[3],
+                                          worker=w.name))
+                else:
+                    on_result(_engine_result(task, kid, key, "error", message[2],
+                                             elapsed_s=message[4], worker=w.name,
+                                             detail=message[3]))
+
+    def _died(self, task: BatchTask, w: _LocalWorker, on_result: ResultFn) -> None:
+        w.process.join(5.0)
+        why = _exit_description(w.process.exitcode)
+        w.conn.close()
+        if not w.ready:
+            raise BatchError(f"worker {w.name} died during setup: {why}")
+        if w.current is not None:
+            kid, key, t0 = w.current
+            _logger.warning(f"trial {kid}: {why}; starting a replacement worker")
+            on_result(_engine_result(task, kid, key, "crash", why,
+                                     elapsed_s=time.perf_counter() - t0, worker=w.name))
+
+    def _time_out(self, task: BatchTask, w: _LocalWorker, on_result: ResultFn,
+                  budget_s: float) -> None:
+        kid, key, t0 = w.current
+        w.process.kill()
+        w.process.join(5.0)
+        w.conn.close()
+        _logger.warning(f"trial {kid}: exceeded its {budget_s:g} s budget; worker {w.name} "
+                        "killed, starting a replacement")
+        on_result(_engine_result(task, kid, key, "timeout",
+                                 f"exceeded the trial time budget of {budget_s:g} s",
+                                 elapsed_s=time.perf_counter() - t0, worker=w.name))
+
+
+# Dask workers: the tasks installed by DaskExecutor, by token: {"task", "state", "lock"}.
+_DASK_TASKS: dict[str, dict[str, Any]] = {}
+_DASK_LOCK = threading.Lock()
+
+
+def _dask_install(token: str, task_bytes: bytes) -> bool:
+    """Runs on a Dask worker (``client.run``): keeps the task for the trials that follow."""
+    with _DASK_LOCK:
+        if token not in _DASK_TASKS:
+            _DASK_TASKS[token] = {"task": pickle.loads(task_bytes), "state": None,
+                                  "lock": threading.Lock()}
+    return True
+
+
+def _dask_uninstall(token: str) -> bool:
+    with _DASK_LOCK:
+        _DASK_TASKS.pop(token, None)
+    return True
+
+
+def _dask_trial(token: str, kid: str, key: Any) -> tuple:
+    """Runs one trial on a Dask worker; setup once per worker process (lazily)."""
+    from distributed import get_worker
+
+    worker = get_worker().address
+    entry = _DASK_TASKS.get(token)
+    if entry is None:
+        return ("missing", worker)
+    with entry["lock"]:
+        if entry["state"] is None:
+            try:
+                entry["state"] = (entry["task"].setup(),)
+            except Exception as e:
+                return ("setup_failed", worker, _describe(e), traceback.format_exc())
+    t0 = time.perf_counter()
+    try:
+        row = entry["task"].run_trial(entry["state"][0], key)
+    except Exception as e:
+        return ("error", worker, _describe(e), traceback.format_exc(), time.perf_counter() - t0)
+    return ("done", worker, row, time.perf_counter() - t0)
+
+
+class DaskExecutor:
+    """Trials on a Dask ``distributed`` cluster; the client (this process) is the only writer.
+
+    The task is installed once on every worker (``client.run``; workers that join or restart
+    later get it on their first trial), its ``setup()`` runs once per worker process. At most
+    as many trials are in flight as the cluster has threads, so a trial's time budget counts
+    from its submission. Start workers with one thread each (``dask worker ADDRESS --nthreads
+    1 --nworkers N``): trials are CPU-bound Python.
+
+    Isolation: an exception is an ``error`` row. A trial that kills its worker is retried by
+    the scheduler on other workers up to its ``allowed-failures`` setting (default 3), then
+    recorded as a ``crash`` (``KilledWorker``). A trial over its budget is recorded as a
+    ``timeout`` and its worker is restarted through its nanny, which stops the trial (without a
+    nanny the worker thread runs on; its result is ignored).
+    """
+
+    def __init__(self, scheduler: Any, *, connect_timeout_s: float = 30.0):
+        """Args:
+            scheduler: A scheduler address (``tcp://HOST:PORT``) or a ``distributed.Client``.
+            connect_timeout_s: How long to wait for the scheduler (s).
+        """
+        self.scheduler = scheduler
+        self.connect_timeout_s = connect_timeout_s
+        self.name = f"Dask scheduler {scheduler}" if isinstance(scheduler, str) else "Dask"
+
+    def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
+            time_budget_s: float | None = None) -> None:
+        if not trials:
+            return
+        try:
+            from distributed import Client
+        except ImportError as e:
+            raise BatchError("the Dask backend needs the 'distributed' package: "
+                             "pip install 'ipd_drake[dask]'") from e
+        own = isinstance(self.scheduler, str)
+        if own:
+            try:
+                client = Client(self.scheduler, timeout=self.connect_timeout_s,
+                                set_as_default=False)
+            except OSError as e:
+                raise BatchError(f"cannot reach the Dask scheduler {self.scheduler}: {e}") from e
+        else:
+            client = self.scheduler
+        token = uuid.uuid4().hex
+        task_bytes = pickle.dumps(task)
+        try:
+            client.run(_dask_install, token, task_bytes)
+            self._loop(client, task, token, task_bytes, trials, on_result, time_budget_s)
+        finally:
+            try:
+                client.run(_dask_uninstall, token, on_error="ignore")
+            except Exception as e:  # the cluster may be gone already
+                _logger.debug(f"Dask cleanup: {e}")
+            if own:
+                client.close()
+
+    def _loop(self, client, task, token, task_bytes, trials, on_result, time_budget_s):
+        pending = deque(trials)
+        in_flight: dict[Any, tuple[str, Any, float]] = {}
+        # Futures put themselves here when done (callbacks run on the client's thread).
+        finished: queue.SimpleQueue = queue.SimpleQueue()
+        waited_for_workers = 0.0
+        while pending or in_flight:
+            capacity = sum(client.nthreads().values())
+            if capacity == 0 and not in_flight:
+                if waited_for_workers == 0.0:
+                    _logger.info("waiting for Dask workers to join the scheduler")
+                time.sleep(0.5)
+                waited_for_workers += 0.5
+                continue
+            while pending and len(in_flight) < max(1, capacity):
+                kid, key = pending.popleft()
+                future = client.submit(_dask_trial, token, kid, key, pure=False)
+                in_flight[future] = (kid, key, time.perf_counter())
+                future.add_done_callback(finished.put)
+            timeout = 1.0
+            if time_budget_s is not None:
+                first = min(t for _, _, t in in_flight.values())
+                timeout = max(0.01, min(timeout, first + time_budget_s - time.perf_counter()))
+            done = []
+            try:
+                done.append(finished.get(timeout=timeout))
+                while True:
+                    done.append(finished.get_nowait())
+            except queue.Empty:
+                pass
+            for future in done:
+                if future not in in_flight:  # timed out and cancelled already
+                    continue
+                kid, key, t0 = in_flight.pop(future)
+                self._handle(client, future, task, token, task_bytes, kid, key, t0, pending,
+                             on_result)
+            if time_budget_s is not None:
+                now = time.perf_counter()
+                for future, (kid, key, t0) in list(in_flight.items()):
+                    if now - t0 > time_budget_s:
+                        del in_flight[future]
+                        self._time_out(client, future, task, kid, key, t0, time_budget_s,
+                                       on_result)
+
+    @staticmethod
+    def _handle(client, future, task, token, task_bytes, kid, key, t0, pending, on_result):
+        elapsed = time.perf_counter() - t0
+        if future.status == "finished":
+            reply = future.result()
+            kind, worker = reply[0], reply[1]
+            if kind == "missing":  # a new or restarted worker: install the task, try again
+                client.run(_dask_install, token, task_bytes, workers=[worker],
+                           on_error="ignore")
+                pending.appendleft((kid, key))
+            elif kind == "setup_failed":
+                raise BatchError(f"trial setup failed on Dask worker {worker}: {reply[2]}\n"
+                                 f"{reply[3]}")
+            elif kind == "error":
+                on_result(_engine_result(task, kid, key, "error", reply[2], elapsed_s=reply[4],
+                                         worker=worker, detail=reply[3]))
+            else:
+                on_result(_row_result(kid, key, reply[2], elapsed_s=reply[3], worker=worker))
+            return
+        exc = future.exception() if future.status == "error" else None
+        from distributed import KilledWorker
+
+        if isinstance(exc, KilledWorker):
+            on_result(_engine_result(task, kid, key, "crash", _describe(exc), elapsed_s=elapsed,
+                                     worker="dask"))
+        else:
+            what = _describe(exc) if exc is not None else f"future {future.status}"
+            on_result(_engine_result(task, kid, key, "error", what, elapsed_s=elapsed,
+                                     worker="dask"))
+        future.release()
+
+    @staticmethod
+    def _time_out(client, future, task, kid, key, t0, budget_s, on_result):
+        worker = ""
+        try:
+            processing = client.processing()
+            worker = next((w for w, keys in processing.items() if future.key in keys), "")
+        except Exception as e:
+            _logger.debug(f"Dask processing(): {e}")
+        future.cancel()
+        on_result(_engine_result(task, kid, key, "timeout",
+                                 f"exceeded the trial time budget of {budget_s:g} s",
+                                 elapsed_s=time.perf_counter() - t0, worker=worker or "dask"))
+        if worker:
+            try:
+                client.restart_workers([worker], raise_for_error=False)
+                _logger.warning(f"trial {kid}: exceeded its {budget_s:g} s budget; restarted "
+                                f"Dask worker {worker}")
+            except Exception as e:
+                _logger.warning(f"trial {kid}: exceeded its {budget_s:g} s budget; could not "
+                                f"restart Dask worker {worker} ({e}); it runs on")
+
+
+def default_workers() -> int:
+    """The CPUs this process may use (the default of ``--workers``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS
+        return max(1, os.cpu_count() or 1)
+
+
+def make_executor(*, workers: int | None = None, scheduler: str | None = None) -> Executor:
+    """The executor for ``--workers K`` / ``--scheduler ADDRESS``.
+
+    Args:
+        workers: Local worker processes (None: one per available CPU; 0: in-process).
+        scheduler: A Dask scheduler address; excludes ``workers``.
+    """
+    if scheduler:
+        if workers is not None:
+            raise ValueError("--workers and --scheduler exclude each other (Dask workers are "
+                             "started on the cluster)")
+        return DaskExecutor(scheduler)
+    if workers is None:
+        workers = default_workers()
+    if workers < 0:
+        raise ValueError(f"workers must be >= 0, got {workers}")
+    return InProcessExecutor() if workers == 0 else LocalExecutor(workers)
+
+
+# ----------------------------------------------------------------------------- the engine
+
+
+@dataclasses.dataclass
+class BatchResult:
+    """What :func:`run_batch` / :func:`evaluate` did.
+
+    Attributes:
+        planned: Planned trials.
+        skipped: Planned trials finished by earlier runs (not run again).
+        ran: Trials finished by this run.
+        counts: Finished planned trials by outcome.
+        elapsed_s: Wall-clock time of this run (s), worker start-up included.
+        trials: The finished planned rows, in plan order (the task's columns).
+        trials_csv: The exported table (None without an output folder).
+    """
+
+    planned: int
+    skipped: int
+    ran: int
+    counts: dict[str, int]
+    elapsed_s: float
+    trials: Any
+    trials_csv: Path | None = None
+
+    @property
+    def complete(self) -> bool:
+        return self.skipped + self.ran == self.planned
+
+
+def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
+              executor: Executor, time_budget_s: float | None = None,
+              progress: ProgressFn | None = None) -> BatchResult:
+    """Runs every planned trial not yet in the store; commits each result as it arrives.
+
+    Args:
+        task: The domain's trials (see :class:`BatchTask`).
+        keys: The planned trial keys (dataclass instances), in export order; no duplicates.
+        store: Where results go (and which trials are finished already).
+        executor: Where trials run (:func:`make_executor`).
+        time_budget_s: Wall-clock budget of one trial (s); None for none. Enforced by the
+            local and Dask executors (not in-process).
+        progress: Called once before the first trial and after every trial.
+
+    Returns:
+        A BatchResult; its ``trials`` hold the planned finished rows in plan order.
+    """
+    if time_budget_s is not None and not time_budget_s > 0:
+        raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s}")
+    ids = [key_id(k) for k in keys]
+    store.set_plan(ids)
+    finished = store.finished_ids()
+    todo = [(kid, k) for kid, k in zip(ids, keys, strict=True) if kid not in finished]
+    skipped = len(ids) - len(todo)
+    counts = store.counts()
+    state = {"ran": 0}
+    if skipped:
+        _logger.info(f"resuming: {skipped} of {len(ids)} trials already finished")
+    if progress is not None:
+        progress(BatchProgress(skipped, len(ids), dict(counts), skipped))
+
+    def on_result(result: TrialResult) -> None:
+        try:
+            store.record(result)
+        except (TypeError, ValueError) as e:  # a row that JSON cannot hold: the trial's error
+            result = _engine_result(task, result.key_id, result.key, "error",
+                                    f"its row cannot be stored ({_describe(e)})",
+                                    elapsed_s=result.elapsed_s, worker=result.worker)
+            store.record(result)
+        state["ran"] += 1
+        counts[result.outcome] = counts.get(result.outcome, 0) + 1
+        if progress is not None:
+            progress(BatchProgress(skipped + state["ran"], len(ids), dict(counts), skipped,
+                                   result))
+
+    t0 = time.perf_counter()
+    _logger.info(f"running {len(todo)} trial(s) on {getattr(executor, 'name', executor)}")
+    executor.run(task, todo, on_result, time_budget_s=time_budget_s)
+    return BatchResult(len(ids), skipped, state["ran"], store.counts(),
+                       time.perf_counter() - t0, store.to_dataframe())
+
+
+def evaluate(task: BatchTask, keys: Sequence[Hashable], *,
+             out_dir: str | os.PathLike | None, workers: int | None = None,
+             scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
+             time_budget_s: float | None = None, progress: ProgressFn | None = None,
+             executor: Executor | None = None) -> BatchResult:
+    """Opens the store in ``out_dir``, runs the batch, exports ``trials.csv``.
+
+    Args:
+        task, keys, time_budget_s, progress: as for :func:`run_batch`.
+        out_dir: Output folder (``trials.db``, ``trials.csv``); None keeps results in memory.
+        workers, scheduler: as for :func:`make_executor` (ignored when ``executor`` is given).
+        resume: Continue the batch stored in ``out_dir`` (skip its finished trials).
+        overwrite: Discard a batch stored in ``out_dir``.
+        executor: An executor to use instead of ``workers`` / ``scheduler``.
+
+    Raises:
+        BatchError: see :meth:`TrialStore.open`; the per-worker setup failed.
+    """
+    if executor is None:
+        executor = make_executor(workers=workers, scheduler=scheduler)
+    db = Path(out_dir) / STORE_FILE if out_dir is not None else None
+    with TrialStore.open(db, fingerprint=task.fingerprint(), columns=task.columns,
+                         resume=resume, overwrite=overwrite) as store:
+        result = run_batch(task, keys, store=store, executor=executor,
+                           time_budget_s=time_budget_s, progress=progress)
+        if out_dir is not None:
+            result.trials_csv = store.export_csv(Path(out_dir) / TRIALS_CSV)
+    return result
+
+
+class TqdmProgress:
+    """A progress bar (stderr) with ETA and counts by outcome; a :data:`ProgressFn`.
+
+    Use as a context manager, or call :meth:`close` at the end.
+    """
+
+    def __init__(self, desc: str = "trials", **tqdm_kwargs):
+        self.desc = desc
+        self.kwargs = tqdm_kwargs
+        self.bar = None
+
+    def __call__(self, p: BatchProgress) -> None:
+        if self.bar is None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=p.total, initial=p.done, desc=self.desc, unit="trial",
+                            smoothing=0.05, **self.kwargs)
+        self.bar.set_postfix({k: v for k, v in p.counts.items() if v}, refresh=False)
+        self.bar.update(p.done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+    def __enter__(self) -> TqdmProgress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

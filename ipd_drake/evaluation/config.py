@@ -1,0 +1,193 @@
+"""Configuration schemas of the evaluations, and loading them from YAML.
+
+Configs are dataclasses loaded with Drake's ``yaml_load_typed`` (fields commented with units), so
+a study can be written down in a file and re-run; an evaluation's config covers everything that
+changes a result (conditions, demonstrations, the keyframe model, planner, Omega Optimization,
+smoothing), and ``--dump-config`` writes the one in use::
+
+    # planar.yaml
+    demos: ../shared/data/domain2_planar
+    participants: ["1", "2", "3"]
+    trials: 20
+    ip_methods: [OO, CO]
+    planner: {step_size: 10.0, max_time_s: 60.0}
+    # (pouring) obstacles: ["yes", "no"]   <- quoted: YAML reads bare yes/no as booleans
+
+    ipd-drake evaluate planar --config planar.yaml --trials 5   # flags override the file
+
+:class:`EvaluationConfig` holds the fields every domain shares; a domain's config subclasses it
+with its planner defaults and its problem's options. This module (and every module whose
+dataclasses a config nests) does not use ``from __future__ import annotations``:
+``yaml_load_typed`` reads the field types at run time.
+"""
+
+import dataclasses
+import math
+import os
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from ipd_drake import atomic
+from ipd_drake.lfd.keyframes import KeyframeModelOptions
+from ipd_drake.omega.points import IntersectionMethod, OmegaOptions
+from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS, SequencingOptions
+
+#: The intersection-point methods, in the paper's order.
+IP_METHODS = tuple(m.value for m in IntersectionMethod)
+#: Obstacle conditions.
+OBSTACLES = ("yes", "no")
+
+
+class ConfigError(ValueError):
+    """A configuration file or text is invalid; the message names the file and the field."""
+
+
+def _check_list(name: str, values, choices) -> None:
+    if not values:
+        raise ConfigError(f"{name}: give at least one of {', '.join(choices)}")
+    for v in values:
+        if v not in choices:
+            raise ConfigError(f"{name}: unknown value {v!r}; choose from {', '.join(choices)}"
+                              + (" (upper case)" if str(v).upper() in choices else ""))
+
+
+def _check_int(name: str, value, lowest: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
+        raise ConfigError(f"{name} must be an integer >= {lowest}, got {value!r}")
+
+
+def _check_number(name: str, value, *, lowest: float = 0.0, strict: bool = False,
+                  allow_inf: bool = False) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and not math.isnan(
+        value) and (allow_inf or math.isfinite(value)) and (
+        value > lowest if strict else value >= lowest)
+    if not ok:
+        rel = ">" if strict else ">="
+        raise ConfigError(f"{name} must be a {'' if allow_inf else 'finite '}number {rel} "
+                          f"{lowest:g}, got {value!r}")
+
+
+@dataclasses.dataclass
+class EvaluationConfig:
+    """Fields every domain's batch evaluation shares (a domain's config adds ``planner``,
+    ``smoothing`` and its problem's options)."""
+
+    # Folder of participant subfolders or of demonstration files; "" = built-in synthetic ones.
+    demos: str = ""
+    # Participants to evaluate (folder names without "participant_"); empty = all found.
+    participants: list[str] = dataclasses.field(default_factory=list)
+    # Trials per participant and condition.
+    trials: int = 20
+    # Sampling conditions ("biased", "uniform").
+    samplings: list[str] = dataclasses.field(default_factory=lambda: list(SAMPLINGS))
+    # Intersection-point methods ("KF", "CO", "OO").
+    ip_methods: list[str] = dataclasses.field(default_factory=lambda: list(IP_METHODS))
+    # Base seed; every trial's seed derives from it and the trial key (>= 0).
+    seed: int = 0
+    # Synthetic data (when demos == ""): the demonstrators' seed (None: the base seed),
+    # participants, demonstrations each, and the noise level (dimensionless multiplier of
+    # every human-like imperfection; 0 = an ideal demonstrator).
+    synthetic_seed: int | None = None
+    synthetic_participants: int = 3
+    synthetic_demos_per_participant: int = 3
+    synthetic_noise_level: float = 1.0
+    # The keyframe model (KDE bandwidth, blip cleaning, transition windows).
+    keyframes: KeyframeModelOptions = dataclasses.field(default_factory=KeyframeModelOptions)
+    # Omega Optimization (CO uses it without the keyframe term).
+    omega: OmegaOptions = dataclasses.field(default_factory=OmegaOptions)
+    # With biased sampling, the share of samples drawn uniformly (dimensionless).
+    uniform_fraction: float = 0.1
+    # Candidates tried per transition before the intersection counts as failed.
+    max_candidates: int = 20
+    # Wall-clock budget of one trial (s); a trial over it is a timeout failure.
+    trial_time_budget_s: float = 600.0
+    # Output folder (trials.db, trials.csv, summaries, plots).
+    out: str = "out/evaluate"
+
+    def sequencing_options(self) -> SequencingOptions:
+        """The sequencing options of every trial (method and sampling come from its key)."""
+        return SequencingOptions(planner=self.planner, uniform_fraction=self.uniform_fraction,
+                                 max_candidates=self.max_candidates, omega=self.omega,
+                                 smoothing=self.smoothing)
+
+    def synthetic_base_seed(self) -> int:
+        """The synthetic demonstrators' seed."""
+        return self.seed if self.synthetic_seed is None else self.synthetic_seed
+
+    def validate(self) -> None:
+        """Raises ConfigError naming the first invalid field."""
+        _check_int("trials", self.trials, 1)
+        _check_list("samplings", self.samplings, SAMPLINGS)
+        _check_list("ip_methods", self.ip_methods, IP_METHODS)
+        _check_int("seed", self.seed, 0)
+        if self.synthetic_seed is not None:
+            _check_int("synthetic_seed", self.synthetic_seed, 0)
+        _check_int("synthetic_participants", self.synthetic_participants, 1)
+        _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1)
+        _check_number("synthetic_noise_level", self.synthetic_noise_level)
+        _check_number("uniform_fraction", self.uniform_fraction)
+        if self.uniform_fraction > 1:
+            raise ConfigError(f"uniform_fraction must be in [0, 1], got {self.uniform_fraction}")
+        _check_int("max_candidates", self.max_candidates, 1)
+        _check_number("trial_time_budget_s", self.trial_time_budget_s, strict=True)
+        _check_number("planner.step_size", self.planner.step_size, strict=True)
+        _check_number("planner.max_time_s", self.planner.max_time_s, strict=True)
+        _check_number("omega.epsilon_scale", self.omega.epsilon_scale)
+        _check_number("omega.keyframe_weight", self.omega.keyframe_weight)
+        for name, check in (("planner", self.planner.validate),
+                            ("smoothing", self.smoothing.validate),
+                            ("keyframes", self.keyframes.validate)):
+            try:
+                check()
+            except ValueError as e:
+                raise ConfigError(f"{name}: {e}") from None
+        if not str(self.out).strip():
+            raise ConfigError("out: give an output folder")
+
+
+def load_config(schema, *, filename: str | os.PathLike | None = None, data: str | None = None,
+                defaults=None):
+    """Loads a config dataclass from a YAML file or text, on top of ``defaults``.
+
+    Raises:
+        ConfigError: the file is missing or unreadable, its YAML is invalid, a field is unknown
+            or mistyped, or the values do not validate; the message names the file and field.
+    """
+    defaults = defaults if defaults is not None else schema()
+    where = str(filename) if filename is not None else "<config text>"
+    try:
+        if filename is not None:
+            path = Path(filename)
+            if not path.is_file():
+                raise ConfigError(f"{where}: no such config file")
+            text = path.read_text(encoding="utf-8")
+        else:
+            text = data or "{}"
+        config = yaml_load_typed(schema=schema, data=text or "{}", defaults=defaults)
+    except ConfigError:
+        raise
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{where}: cannot read the file: {e}") from None
+    except (RuntimeError, ValueError, TypeError, AssertionError, KeyError, AttributeError,
+            RecursionError, OverflowError) as e:
+        message = " ".join(str(e).split())
+        hint = (' (YAML reads bare yes/no as booleans: write "yes" / "no" in quotes)'
+                if "bool" in message else "")
+        raise ConfigError(f"{where}: {schema.__name__}: {message[:300]}{hint}") from None
+    except Exception as e:  # noqa: BLE001  (the YAML parser's own error classes)
+        if type(e).__module__.startswith("yaml"):
+            message = " ".join(str(e).split())
+            raise ConfigError(f"{where}: invalid YAML: {message[:300]}") from None
+        raise
+    if hasattr(config, "validate"):
+        try:
+            config.validate()
+        except ValueError as e:
+            raise ConfigError(f"{where}: {e}") from None
+    return config
+
+
+def dump_config(config, path: str | os.PathLike) -> Path:
+    """Writes a config as YAML (atomically) that :func:`load_config` reads back equal."""
+    return atomic.write_text(path, yaml_dump_typed(config))

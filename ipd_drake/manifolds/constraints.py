@@ -1,0 +1,287 @@
+"""Manifold constraints C(q) = 0 as value + Jacobian, their combination, and projection.
+
+A constraint (the :class:`ManifoldConstraint` protocol) maps a configuration ``q`` of size
+``ambient_dim`` to a residual of size ``codim`` that is zero on the manifold, with a per-component
+``tolerance`` (same units as the residual). Inequalities (``lo <= g(q) <= hi``) are written as
+the distance past the nearest bound, ``g - clip(g, lo, hi)``, which is zero inside the band, so
+every constraint is an equality on its residual and one projection routine serves them all.
+
+Projection (:func:`project`) is the Jacobian pseudo-inverse / damped-least-squares iteration used
+by CBiRRT2 (Berenson et al., 2011) and by the paper's Domain I protocol.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(a):
+    """Wraps radians to (-pi, pi] (a float for a scalar, an array for an array).
+
+    The one angle wrap of the package (headings, TSR angle rows, joint differences).
+    """
+    if isinstance(a, float | int):
+        return float(a) if -math.pi < a <= math.pi else math.pi - (math.pi - a) % _TWO_PI
+    a = np.asarray(a, dtype=float)
+    return np.where((a > -np.pi) & (a <= np.pi), a, np.pi - np.mod(np.pi - a, _TWO_PI))
+
+
+@runtime_checkable
+class ManifoldConstraint(Protocol):
+    """A constraint manifold {q : value(q) = 0} with a Jacobian and a tolerance."""
+
+    @property
+    def ambient_dim(self) -> int:
+        """Size nq of the configuration."""
+        ...
+
+    @property
+    def codim(self) -> int:
+        """Size of the residual."""
+        ...
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        """(codim,) per-component tolerance on |value(q)|, in the residual's units."""
+        ...
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        """(codim,) residual; zero on the manifold."""
+        ...
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(codim, nq) derivative of value at q."""
+        ...
+
+
+def is_satisfied(constraint: ManifoldConstraint, q: np.ndarray, *, scale: float = 1.0) -> bool:
+    """True when every |residual component| <= scale * tolerance."""
+    if constraint.codim == 0:
+        return True
+    return bool(np.all(np.abs(constraint.value(q)) <= scale * constraint.tolerance))
+
+
+def normalized_violation(constraint: ManifoldConstraint, q: np.ndarray) -> float:
+    """max_i |value_i(q)| / tolerance_i: <= 1 means within tolerance."""
+    if constraint.codim == 0:
+        return 0.0
+    return float(np.max(np.abs(constraint.value(q)) / constraint.tolerance))
+
+
+class Unconstrained:
+    """The empty constraint set (codim 0)."""
+
+    def __init__(self, ambient_dim: int):
+        self._nq = int(ambient_dim)
+
+    @property
+    def ambient_dim(self) -> int:
+        return self._nq
+
+    @property
+    def codim(self) -> int:
+        return 0
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros(0)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros((0, self._nq))
+
+    def __repr__(self) -> str:
+        return f"Unconstrained(nq={self._nq})"
+
+
+class StackedConstraint:
+    """Several constraints that must hold together: residuals and Jacobians are stacked."""
+
+    def __init__(self, constraints: Sequence[ManifoldConstraint]):
+        if not constraints:
+            raise ValueError("StackedConstraint needs at least one constraint; "
+                             "use Unconstrained for the empty set")
+        dims = {c.ambient_dim for c in constraints}
+        if len(dims) != 1:
+            raise ValueError(f"constraints disagree on the configuration size: {sorted(dims)}")
+        self.constraints = tuple(constraints)
+        self._nq = dims.pop()
+        self._codim = sum(c.codim for c in constraints)
+        self._tolerance = np.concatenate([c.tolerance for c in constraints])
+
+    @property
+    def ambient_dim(self) -> int:
+        return self._nq
+
+    @property
+    def codim(self) -> int:
+        return self._codim
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        return np.concatenate([c.value(q) for c in self.constraints])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return np.vstack([c.jacobian(q) for c in self.constraints])
+
+    def __repr__(self) -> str:
+        return f"StackedConstraint({list(self.constraints)!r})"
+
+
+def combine(constraints: Sequence[ManifoldConstraint], ambient_dim: int) -> ManifoldConstraint:
+    """The constraint that all of ``constraints`` hold (Unconstrained for an empty list)."""
+    constraints = [c for c in constraints if c.codim > 0 or not isinstance(c, Unconstrained)]
+    if not constraints:
+        return Unconstrained(ambient_dim)
+    if len(constraints) == 1:
+        return constraints[0]
+    return StackedConstraint(constraints)
+
+
+@dataclasses.dataclass
+class ProjectionOptions:
+    """Options of :func:`project`."""
+
+    # Converged when every |residual_i| <= tolerance_scale * tolerance_i (dimensionless).
+    tolerance_scale: float = 0.01
+    # Maximum Gauss-Newton iterations.
+    max_iterations: int = 50
+    # Damping lambda of the damped least-squares step (residual units squared); 0 = pseudo-inverse.
+    damping: float = 1e-6
+    # Largest step norm per iteration (configuration units); inf = no limit.
+    max_step: float = float("inf")
+    # Fraction of the damped least-squares step taken per iteration (dimensionless, in (0, 1]);
+    # the authors' projection took 0.25 of it.
+    step_fraction: float = 1.0
+    # Give up when the configuration moves farther than this from the start (configuration
+    # units); inf = no limit. CBiRRT2 rejects projections that travel far from the sample.
+    max_travel: float = float("inf")
+    # Outside [lower, upper]: False clips the iterate to the box (default); True gives up, as
+    # the authors' projection did at joint limits.
+    reject_outside_box: bool = False
+
+
+@dataclasses.dataclass
+class ProjectionResult:
+    """Outcome of :func:`project`."""
+
+    # True when the residual met the tolerance.
+    success: bool
+    # (nq,) the last iterate (the projected configuration when success).
+    q: np.ndarray
+    # Gauss-Newton iterations used.
+    iterations: int
+    # max_i |residual_i| / tolerance_i at q (dimensionless).
+    violation: float
+    # Why it stopped, "" on success.
+    reason: str = ""
+
+
+def project(q0: np.ndarray, constraint: ManifoldConstraint, *,
+            options: ProjectionOptions | None = None,
+            lower: np.ndarray | None = None, upper: np.ndarray | None = None,
+            weights: np.ndarray | None = None,
+            wrap: Callable[[np.ndarray], np.ndarray] | None = None) -> ProjectionResult:
+    """Projects q0 onto the constraint manifold by damped least squares.
+
+    Each iteration solves ``min |J dq + r|^2 + lambda |dq|^2`` for the residual r and Jacobian J
+    (with optional per-coordinate ``weights``, a metric in which small-weight coordinates move
+    more), clamps the step to ``options.max_step``, then clips to [lower, upper].
+
+    Args:
+        q0: (nq,) start configuration.
+        constraint: the manifold.
+        options: tolerances and limits.
+        lower, upper: optional (nq,) box (e.g. joint limits), enforced after every step.
+        weights: optional (nq,) positive metric weights.
+        wrap: optional function applied to each iterate (e.g. angle wrapping).
+
+    Returns:
+        A ProjectionResult; success=False with the reason when it did not converge.
+    """
+    options = options or ProjectionOptions()
+    q = np.array(q0, dtype=float)
+    if constraint.codim == 0:
+        return ProjectionResult(True, q, 0, 0.0)
+    tol = options.tolerance_scale * constraint.tolerance
+    inv_w = None if weights is None else 1.0 / np.asarray(weights, dtype=float)
+    for it in range(options.max_iterations + 1):
+        r = constraint.value(q)
+        if (np.abs(r) <= tol).all():
+            return ProjectionResult(True, q, it, float(np.max(np.abs(r) / constraint.tolerance)))
+        if it == options.max_iterations:
+            break
+        J = constraint.jacobian(q)
+        Jw = J if inv_w is None else J * inv_w
+        # dq = -Jw^T (Jw Jw^T + lambda I)^-1 r  (minimum-norm damped step)
+        A = Jw @ Jw.T
+        A.flat[:: A.shape[0] + 1] += options.damping
+        try:
+            y = np.linalg.solve(A, r)
+        except np.linalg.LinAlgError:
+            y = np.linalg.lstsq(A, r, rcond=None)[0]
+        dq = -(Jw.T @ y)
+        if inv_w is not None:
+            dq = dq * inv_w
+        if options.step_fraction != 1.0:
+            dq *= options.step_fraction
+        norm = float(np.linalg.norm(dq))
+        if norm > options.max_step:
+            dq *= options.max_step / norm
+        q = q + dq
+        if wrap is not None:
+            q = wrap(q)
+        if lower is not None or upper is not None:
+            lo = lower if lower is not None else -np.inf
+            hi = upper if upper is not None else np.inf
+            if options.reject_outside_box and ((q < lo).any() or (q > hi).any()):
+                return ProjectionResult(False, q, it + 1, normalized_violation(constraint, q),
+                                        "left the box (joint limits)")
+            q = np.clip(q, lo, hi)
+        if options.max_travel < np.inf and np.linalg.norm(q - q0) > options.max_travel:
+            return ProjectionResult(False, q, it + 1, normalized_violation(constraint, q),
+                                    "moved farther than max_travel")
+        if norm < 1e-14:
+            break
+    return ProjectionResult(False, q, options.max_iterations, normalized_violation(constraint, q),
+                            "did not converge")
+
+
+def band_residual(g: np.ndarray | float, lower: float, upper: float) -> np.ndarray | float:
+    """Distance of g past the nearest bound of [lower, upper] (0 inside), signed."""
+    if np.ndim(g) == 0:
+        g = float(g)
+        return g - upper if g > upper else (g - lower if g < lower else 0.0)
+    return g - np.clip(g, lower, upper)
+
+
+def band_slope(g: np.ndarray | float, lower: float, upper: float) -> np.ndarray | float:
+    """d band_residual / d g: 1 outside the band, 0 inside."""
+    if np.ndim(g) == 0:
+        return 1.0 if (g < lower or g > upper) else 0.0
+    return np.where((g < lower) | (g > upper), 1.0, 0.0)
+
+
+def finite_difference_jacobian(f: Callable[[np.ndarray], np.ndarray], q: np.ndarray,
+                               h: float = 1e-6) -> np.ndarray:
+    """Central-difference Jacobian of f at q (for tests and checks)."""
+    q = np.asarray(q, dtype=float)
+    f0 = np.asarray(f(q))
+    J = np.zeros((f0.size, q.size))
+    for i in range(q.size):
+        dq = np.zeros_like(q)
+        dq[i] = h
+        J[:, i] = (np.asarray(f(q + dq)) - np.asarray(f(q - dq))) / (2 * h)
+    return J

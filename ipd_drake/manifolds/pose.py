@@ -1,0 +1,399 @@
+"""Residuals of frame poses, and the constraints over q they make (absolute or relative).
+
+A :class:`PoseResidual` is a residual r(X_AF) of the pose of a frame F measured in a frame A,
+with its rate matrix D(X_AF), dr/dt = D * V_AF for F's spatial velocity V_AF = [w_AF; v_AF]
+(angular first, measured and expressed in A, at F's origin: the row order of
+:meth:`~ipd_drake.robots.kinematics.FrameKinematics.frame_jacobian`). A
+:class:`FrameConstraint` stacks residuals of one frame's pose and implements
+:class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` over the planning coordinates,
+
+    value(q) = r(X_AF(q)),   jacobian(q) = D(X_AF(q)) * J_AF(q)          (J_AF: 6 x nq),
+
+evaluating forward kinematics once per q for all residuals. With A the world (the default) the
+residual constrains an absolute pose; with A another frame of the plant it is a **relative**
+constraint between two frames: a hand over a tray carried by a mobile base is a position box of
+the hand in the tray's frame, whatever the base does.
+
+Residuals (every one reports ``row_kinds``, "position" (m) or "angle" (rad) per row):
+
+* :class:`TsrResidual`: the displacement of a :class:`~ipd_drake.manifolds.tsr.Tsr`, bounded
+  rows only (a position box is a TSR with only translation rows bounded);
+* :class:`TiltConeResidual`: a body axis within a cone around A's z (an upright cup);
+* :class:`HorizontalDiscResidual`: F's origin within a disc in A's x-y plane.
+
+:class:`TsrConstraint` is the constraint of one TSR or of a :class:`~ipd_drake.manifolds.tsr.
+TsrSet`, and :func:`project_to_tsr` projects a configuration onto a constraint with
+:func:`ipd_drake.manifolds.constraints.project` inside the joint limits (the CBiRRT2
+projection of Berenson et al., 2011).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ipd_drake.manifolds.constraints import ProjectionOptions, ProjectionResult, project
+from ipd_drake.manifolds.tsr import DIMENSION_NAMES, Tsr, TsrSet
+
+_logger = logging.getLogger(__name__)
+
+#: Default residual tolerance of a TSR constraint: (translation m, rotation rad).
+DEFAULT_TSR_TOLERANCE = (1e-3, 1e-3)
+#: Row kinds of a residual.
+POSITION_ROW = "position"
+ANGLE_ROW = "angle"
+
+
+@runtime_checkable
+class PoseResidual(Protocol):
+    """A residual of a frame pose X_AF, zero where the constraint holds."""
+
+    @property
+    def codim(self) -> int:
+        """Number of residual rows."""
+        ...
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        """(codim,) tolerance on |residual| per row, in the rows' units."""
+        ...
+
+    @property
+    def row_kinds(self) -> tuple[str, ...]:
+        """(codim,) "position" (m) or "angle" (rad) per row."""
+        ...
+
+    def value(self, X_AF_matrix: np.ndarray) -> np.ndarray:
+        """(codim,) residual at the pose given as a (4, 4) homogeneous matrix."""
+        ...
+
+    def value_and_rate(self, X_AF_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The residual and its (codim, 6) rate matrix w.r.t. V_AF = [w_AF; v_AF]."""
+        ...
+
+
+class TsrResidual:
+    """The displacement of a :class:`~ipd_drake.manifolds.tsr.Tsr`, restricted to its bounded rows.
+
+    Free rows (unbounded translations, angle rows at least 2*pi wide) are left out, so
+    ``codim == tsr.num_bounded``.
+    """
+
+    def __init__(self, tsr: Tsr, *, tolerance: tuple[float, float] = DEFAULT_TSR_TOLERANCE):
+        """Wraps ``tsr``.
+
+        Args:
+            tsr: the region.
+            tolerance: (translation m, rotation rad) tolerance of the residual rows.
+        """
+        if not isinstance(tsr, Tsr):
+            raise TypeError(f"expected a Tsr, got {type(tsr).__name__}")
+        position_tol, angle_tol = (float(v) for v in tolerance)
+        if not (position_tol > 0 and angle_tol > 0):
+            raise ValueError(f"tolerances must be positive, got {tolerance!r}")
+        self.tsr = tsr
+        self.rows = tuple(int(i) for i in np.flatnonzero(tsr.bounded))
+        self.row_names = tuple(DIMENSION_NAMES[i] for i in self.rows)
+        self._rows_index = np.array(self.rows, dtype=int)
+        self._tolerance = np.array([position_tol if i < 3 else angle_tol for i in self.rows])
+        self._tolerance.flags.writeable = False
+        # The last evaluation, keyed by the identity of the pose array (an EndEffectorConstraint
+        # passes the same cached array for value(q) and jacobian(q)); do not mutate a pose array
+        # in place between calls.
+        self._last_matrix = None
+        self._last_evaluation = None
+
+    @property
+    def codim(self) -> int:
+        return len(self.rows)
+
+    @property
+    def row_kinds(self) -> tuple[str, ...]:
+        return tuple(POSITION_ROW if i < 3 else ANGLE_ROW for i in self.rows)
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    def _evaluate(self, X_WE_matrix: np.ndarray):
+        if X_WE_matrix is not self._last_matrix:
+            self._last_evaluation = self.tsr.evaluate_matrix(X_WE_matrix)
+            self._last_matrix = X_WE_matrix
+        return self._last_evaluation
+
+    def value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        return self._evaluate(X_WE_matrix).displacement[self._rows_index]
+
+    def value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        evaluation = self._evaluate(X_WE_matrix)
+        return (evaluation.displacement[self._rows_index],
+                self.tsr.displacement_rate_matrix(evaluation, self.rows))
+
+    def __repr__(self) -> str:
+        return f"TsrResidual({self.tsr!r})"
+
+
+class TiltConeResidual:
+    """Tilt of a body axis from the vertical of the measuring frame past a cone (rad).
+
+    The residual is max(tilt - bound, 0) for the tilt of the axis a_E of frame E from z of the
+    frame the pose is measured in (the world for an absolute constraint).
+
+    tilt = angle between a_W = R_WE * a_E and z_W = atan2(|a_W,xy|, a_W,z). Rotating E about
+    the world vertical leaves it unchanged. Rate: d tilt / dt = (-a_y w_x + a_x w_y) / |a_xy|
+    (only rows outside the cone are non-zero, and there |a_xy| >= sin(bound) > 0).
+    """
+
+    codim = 1
+    row_kinds = ("angle",)
+
+    def __init__(self, axis_E: Sequence[float], bound_rad: float, tolerance_rad: float):
+        """Builds the residual.
+
+        Args:
+            axis_E: (3,) body axis of E that should point up (normalised here).
+            bound_rad: cone half-angle (rad).
+            tolerance_rad: residual tolerance (rad).
+        """
+        a = np.asarray(axis_E, dtype=float)
+        n = float(np.linalg.norm(a))
+        if a.shape != (3,) or not (n > 0):
+            raise ValueError(f"axis_E must be a non-zero 3-vector, got {axis_E!r}")
+        self.axis_E = a / n
+        self.bound_rad = float(bound_rad)
+        self._tolerance = np.array([float(tolerance_rad)])
+        self._tolerance.flags.writeable = False
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    def tilt(self, X_WE_matrix: np.ndarray) -> tuple[float, float, float]:
+        """(tilt rad, a_x, a_y) of the axis in W."""
+        ax, ay, az = (X_WE_matrix[:3, :3] @ self.axis_E).tolist()
+        return math.atan2(math.hypot(ax, ay), az), ax, ay
+
+    def value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        tilt, _, _ = self.tilt(X_WE_matrix)
+        return np.array([max(tilt - self.bound_rad, 0.0)])
+
+    def value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        tilt, ax, ay = self.tilt(X_WE_matrix)
+        rate = np.zeros((1, 6))
+        excess = tilt - self.bound_rad
+        if excess > 0.0:
+            s = math.hypot(ax, ay)
+            if s > 1e-12:
+                rate[0, 0] = -ay / s
+                rate[0, 1] = ax / s
+            return np.array([excess]), rate
+        return np.zeros(1), rate
+
+    def __repr__(self) -> str:
+        return f"TiltConeResidual(bound={self.bound_rad:g} rad)"
+
+
+class HorizontalDiscResidual:
+    """Horizontal distance of E's origin from a world (x, y) point past a radius (m)."""
+
+    codim = 1
+    row_kinds = ("position",)
+
+    def __init__(self, centre_xy: Sequence[float], radius_m: float, tolerance_m: float):
+        """Builds the residual.
+
+        Args:
+            centre_xy: world (x, y) of the centre (m).
+            radius_m: disc radius (m).
+            tolerance_m: residual tolerance (m).
+        """
+        self.centre_xy = tuple(float(v) for v in centre_xy)
+        self.radius_m = float(radius_m)
+        self._tolerance = np.array([float(tolerance_m)])
+        self._tolerance.flags.writeable = False
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    def offset(self, X_WE_matrix: np.ndarray) -> tuple[float, float]:
+        """(dx, dy) of E's origin from the centre (m)."""
+        return (float(X_WE_matrix[0, 3]) - self.centre_xy[0],
+                float(X_WE_matrix[1, 3]) - self.centre_xy[1])
+
+    def value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        dx, dy = self.offset(X_WE_matrix)
+        return np.array([max(math.hypot(dx, dy) - self.radius_m, 0.0)])
+
+    def value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        dx, dy = self.offset(X_WE_matrix)
+        rho = math.hypot(dx, dy)
+        rate = np.zeros((1, 6))
+        if rho > self.radius_m:
+            rate[0, 3] = dx / rho
+            rate[0, 4] = dy / rho
+            return np.array([rho - self.radius_m]), rate
+        return np.zeros(1), rate
+
+    def __repr__(self) -> str:
+        return f"HorizontalDiscResidual(centre={self.centre_xy}, radius={self.radius_m:g} m)"
+
+
+class FrameConstraint:
+    """A :class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` over q from residuals of
+    the pose of one frame F, measured in the world or in another frame A (see the module).
+
+    The last pose is cached by the bytes of q, so ``value(q)`` followed by ``jacobian(q)`` (what
+    a projection iteration does) runs forward kinematics once. Not thread-safe (neither is the
+    kinematics object).
+    """
+
+    def __init__(self, kinematics, frame, residuals: Sequence[PoseResidual], *,
+                 measured_in=None, name: str = ""):
+        """Stacks ``residuals``, in order.
+
+        Args:
+            kinematics: a :class:`~ipd_drake.robots.kinematics.FrameKinematics` (anything with
+                ``num_joints``, ``validate(q)``, ``frame_pose(F, q, measured_in=A)`` and
+                ``frame_jacobian(F, q, measured_in=A)``).
+            frame: the constrained frame F (a Drake frame or "instance::frame").
+            residuals: the pose residuals; at least one.
+            measured_in: the frame A the pose is measured in; the world when None.
+            name: a label.
+        """
+        residuals = tuple(residuals)
+        if not residuals:
+            raise ValueError("FrameConstraint needs at least one residual; use "
+                             "constraints.Unconstrained for the empty set")
+        self.kinematics = kinematics
+        self.frame = kinematics.frame(frame) if hasattr(kinematics, "frame") else frame
+        self.measured_in = (None if measured_in is None else
+                            kinematics.frame(measured_in) if hasattr(kinematics, "frame")
+                            else measured_in)
+        self.residuals = residuals
+        self.name = str(name)
+        self._nq = int(kinematics.num_joints)
+        self._codim = sum(r.codim for r in residuals)
+        self._tolerance = (np.concatenate([r.tolerance for r in residuals]) if self._codim
+                           else np.zeros(0))
+        self._tolerance.flags.writeable = False
+        self._key = None
+        self._X_WE_matrix = None
+
+    @property
+    def ambient_dim(self) -> int:
+        return self._nq
+
+    @property
+    def codim(self) -> int:
+        return self._codim
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    @property
+    def row_kinds(self) -> tuple[str, ...]:
+        """(codim,) "position" or "angle" per row."""
+        return tuple(k for r in self.residuals for k in r.row_kinds)
+
+    def _pose(self, q) -> np.ndarray:
+        q = self.kinematics.validate(q)
+        key = q.tobytes()
+        if key != self._key:
+            self._X_WE_matrix = self.kinematics.frame_pose(
+                self.frame, q, measured_in=self.measured_in).GetAsMatrix4()
+            self._key = key
+        return self._X_WE_matrix
+
+    def _jacobian(self, q) -> np.ndarray:
+        return self.kinematics.frame_jacobian(self.frame, q, measured_in=self.measured_in)
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        """(codim,) stacked residuals at q (nq,)."""
+        M = self._pose(q)
+        if len(self.residuals) == 1:
+            return self.residuals[0].value(M)
+        return np.concatenate([r.value(M) for r in self.residuals])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(codim, nq) analytic derivative of :meth:`value` (rate matrices times J_AF)."""
+        M = self._pose(q)
+        J = self._jacobian(q)
+        if len(self.residuals) == 1:
+            rate = self.residuals[0].value_and_rate(M)[1]
+        else:
+            rate = np.vstack([r.value_and_rate(M)[1] for r in self.residuals])
+        return rate @ J
+
+    def value_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both at once (one residual evaluation)."""
+        M = self._pose(q)
+        J = self._jacobian(q)
+        pairs = [r.value_and_rate(M) for r in self.residuals]
+        return (np.concatenate([p[0] for p in pairs]),
+                np.vstack([p[1] for p in pairs]) @ J)
+
+    def __repr__(self) -> str:
+        label = f"{self.name!r}, " if self.name else ""
+        return f"FrameConstraint({label}{list(self.residuals)!r})"
+
+
+class TsrConstraint(FrameConstraint):
+    """The constraint that the end-effector pose lies in a TSR (or in every TSR of a set).
+
+    value(q) is the TSR displacement of X_WE(q) on the bounded rows only (free rows are skipped,
+    so ``codim`` is the number of bounded rows); the Jacobian is analytic: the spatial Jacobian of
+    E with its translation rows moved to E''s origin (the X_TE lever arm) and rotated into T, its
+    rotation rows mapped to roll-pitch-yaw rates, times the band slopes.
+    """
+
+    def __init__(self, kinematics, tsr: Tsr | TsrSet | Sequence[Tsr], *, frame=None,
+                 measured_in=None, tolerance: tuple[float, float] = DEFAULT_TSR_TOLERANCE,
+                 name: str = ""):
+        """Builds the constraint.
+
+        Args:
+            kinematics: a :class:`~ipd_drake.robots.kinematics.FrameKinematics`.
+            tsr: one TSR, or several (a TsrSet or a sequence) that must all hold.
+            frame: the constrained frame E; the kinematics' end-effector frame (``frame_E``,
+                e.g. a Sawyer's ``right_hand``) when None.
+            measured_in: the frame the TSR is expressed in (its "world"); the world when None.
+            tolerance: (translation m, rotation rad) tolerance of every residual row.
+            name: a label (defaults to the TSR's name).
+        """
+        tsrs = (tsr,) if isinstance(tsr, Tsr) else tuple(tsr)
+        if not tsrs:
+            raise ValueError("TsrConstraint needs at least one TSR")
+        self.tsrs = tsrs
+        super().__init__(kinematics, kinematics.frame_E if frame is None else frame,
+                         [TsrResidual(t, tolerance=tolerance) for t in tsrs],
+                         measured_in=measured_in,
+                         name=name or "+".join(t.name for t in tsrs if t.name))
+        if self.codim == 0:
+            _logger.warning(f"{self!r}: every row of the TSR(s) is free (codim 0)")
+
+
+def project_to_tsr(q0: np.ndarray, constraint, kinematics, *,
+                   options: ProjectionOptions | None = None) -> ProjectionResult:
+    """Projects q0 onto a constraint by damped least squares inside the joint limits.
+
+    A thin wrapper of :func:`ipd_drake.manifolds.constraints.project` with the kinematics' joint limits
+    as the box; q0 is clipped into the limits first.
+
+    Args:
+        q0: (nq,) start configuration.
+        constraint: e.g. a :class:`TsrConstraint` (any ManifoldConstraint over the same q).
+        kinematics: supplies the joint limits and validates q0.
+        options: projection options (defaults of :class:`ProjectionOptions`).
+
+    Returns:
+        The ProjectionResult (``success=False`` with a reason when it did not converge).
+    """
+    q0 = np.clip(kinematics.validate(q0), kinematics.lower, kinematics.upper)
+    return project(q0, constraint, options=options, lower=kinematics.lower,
+                   upper=kinematics.upper)

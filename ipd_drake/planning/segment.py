@@ -1,0 +1,170 @@
+"""One constrained segment: plan it, shortcut-smooth it, densify it (numpy only).
+
+A **segment planner** (the :class:`SegmentPlanner` protocol) connects a start to a goal on one
+constraint manifold given the planner's callables (:class:`SegmentCallables`); our CBiRRT2
+(:class:`CbirrtPlanner`) is one, OMPL's constrained planners (:mod:`ipd_drake.planning.ompl`,
+optional) are others. :func:`plan_segment` is the whole per-segment pipeline IPD-Relaxation runs:
+plan, then constraint-preserving shortcut smoothing
+(:func:`~ipd_drake.planning.smoothing.shortcut_smooth`), then projected densification
+(:func:`~ipd_drake.planning.smoothing.densify_on_manifold`), so a user planning one segment from
+this layer gets the same path the sequencer would.
+"""
+
+import dataclasses
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ipd_drake.planning.cbirrt import (
+    CbirrtOptions,
+    DistanceFn,
+    EdgeValidFn,
+    PlanResult,
+    ProjectFn,
+    SampleFn,
+    SteerFn,
+    ValidFn,
+    cbirrt,
+)
+from ipd_drake.planning.smoothing import densify_on_manifold, shortcut_smooth
+
+
+@dataclasses.dataclass
+class SegmentCallables:
+    """The planner's callables for one segment (signatures as for :func:`~.cbirrt.cbirrt`)."""
+
+    # sample_fn(rng) -> (nq,): a target configuration, drawn from rng only.
+    sample_fn: SampleFn
+    # distance_fn(q, Q) -> (M,): the metric, vectorised over the rows of Q.
+    distance_fn: DistanceFn
+    # steer_fn(q_from, q_to, step) -> (nq,): at most step toward q_to.
+    steer_fn: SteerFn
+    # project_fn(q) -> (nq,) | None: onto the segment's manifold.
+    project_fn: ProjectFn
+    # is_valid_fn(q) -> bool: bounds, limits, collision.
+    is_valid_fn: ValidFn
+    # is_edge_valid_fn(q1, q2) -> bool: collision along the straight edge.
+    is_edge_valid_fn: EdgeValidFn
+
+    def without_sampler(self) -> dict:
+        """The five callables smoothing and densification take, as keyword arguments."""
+        return dict(distance_fn=self.distance_fn, steer_fn=self.steer_fn,
+                    project_fn=self.project_fn, is_valid_fn=self.is_valid_fn,
+                    is_edge_valid_fn=self.is_edge_valid_fn)
+
+
+@runtime_checkable
+class SegmentPlanner(Protocol):
+    """Plans one constrained segment from callables; failure is ``success=False``.
+
+    Attributes:
+        name: a short identifier ("cbirrt", "ompl-projected", ...).
+        step_size: the extension step in the metric's units (used by smoothing too).
+        connection_tolerance: the reach radius in the metric's units (used by smoothing too).
+    """
+
+    name: str
+    step_size: float
+    connection_tolerance: float
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, callables: SegmentCallables, *,
+             rng: np.random.Generator) -> PlanResult:
+        """A path from start to goal (bitwise at the ends on success), or a failure."""
+        ...
+
+
+@dataclasses.dataclass
+class CbirrtPlanner:
+    """Our CBiRRT2 (:func:`~ipd_drake.planning.cbirrt.cbirrt`) as a :class:`SegmentPlanner`."""
+
+    options: CbirrtOptions
+    name: str = "cbirrt"
+
+    @property
+    def step_size(self) -> float:
+        return float(self.options.step_size)
+
+    @property
+    def connection_tolerance(self) -> float:
+        return self.options.resolved_connection_tolerance()
+
+    def plan(self, start: np.ndarray, goal: np.ndarray, callables: SegmentCallables, *,
+             rng: np.random.Generator) -> PlanResult:
+        return cbirrt(start, goal, sample_fn=callables.sample_fn,
+                      distance_fn=callables.distance_fn, steer_fn=callables.steer_fn,
+                      project_fn=callables.project_fn, is_valid_fn=callables.is_valid_fn,
+                      is_edge_valid_fn=callables.is_edge_valid_fn, options=self.options,
+                      rng=rng)
+
+
+@dataclasses.dataclass
+class SmoothingOptions:
+    """What :func:`plan_segment` does to a planned path."""
+
+    # Shortcut attempts per segment (0 disables smoothing).
+    iterations: int = 40
+    # Wall-clock budget of the shortcuts per segment (s); a safety net: a budget that is hit
+    # makes the result depend on the machine's load.
+    time_s: float = 0.05
+    # After smoothing, insert projected points so waypoints are at most this far apart
+    # (metric units); None keeps the planner's waypoints only.
+    densify_step: float | None = None
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first invalid field."""
+        if isinstance(self.iterations, bool) or int(self.iterations) != self.iterations \
+                or self.iterations < 0:
+            raise ValueError(f"smoothing iterations must be an integer >= 0, got "
+                             f"{self.iterations!r}")
+        if not self.time_s >= 0:
+            raise ValueError(f"smoothing time_s must be >= 0, got {self.time_s!r}")
+        if self.densify_step is not None and not (0 < self.densify_step < float("inf")):
+            raise ValueError(f"densify_step must be a positive number or None, got "
+                             f"{self.densify_step!r}")
+
+
+@dataclasses.dataclass
+class SegmentResult:
+    """Outcome of :func:`plan_segment`."""
+
+    # The planner's result (before smoothing).
+    result: PlanResult
+    # (M, nq) the final path (smoothed, densified); (0, nq) on failure.
+    path: np.ndarray
+
+    @property
+    def success(self) -> bool:
+        return bool(self.result.success)
+
+
+def plan_segment(start: np.ndarray, goal: np.ndarray, callables: SegmentCallables, *,
+                 planner: SegmentPlanner, smoothing: SmoothingOptions | None = None,
+                 rng: np.random.Generator) -> SegmentResult:
+    """Plans one segment, then shortcut-smooths and densifies it.
+
+    Args:
+        start, goal: (nq,) the segment's ends (kept bitwise).
+        callables: the planner's callables on the segment's manifold.
+        planner: e.g. ``CbirrtPlanner(options)``.
+        smoothing: what to do after planning; ``SmoothingOptions()`` when None.
+        rng: the only source of randomness (planner, then shortcuts).
+
+    Returns:
+        A SegmentResult; its ``path`` is the planner's on failure (empty).
+    """
+    smoothing = smoothing or SmoothingOptions()
+    result = planner.plan(start, goal, callables, rng=rng)
+    path = result.path
+    kwargs = callables.without_sampler()
+    if result.success and smoothing.iterations > 0 and len(path) > 2:
+        path = shortcut_smooth(
+            path, **kwargs, step_size=planner.step_size,
+            connection_tolerance=planner.connection_tolerance,
+            max_iterations=smoothing.iterations, max_time_s=smoothing.time_s, rng=rng).path
+    if result.success and smoothing.densify_step is not None:
+        path = densify_on_manifold(path, distance_fn=callables.distance_fn,
+                                   steer_fn=callables.steer_fn, project_fn=callables.project_fn,
+                                   is_edge_valid_fn=callables.is_edge_valid_fn,
+                                   is_valid_fn=callables.is_valid_fn,
+                                   max_step=smoothing.densify_step).path
+    return SegmentResult(result, path)

@@ -1,0 +1,266 @@
+"""Adapters from Drake (a plant, a constraint, a collision checker) to the planner's callables.
+
+The planners take plain callables on numpy arrays (see :func:`ipd_drake.planning.cbirrt.cbirrt`);
+:func:`make_primitives` builds them for any robot of a plant (one arm, or two arms and a mobile
+base) from
+
+* a :class:`~ipd_drake.robots.kinematics.FrameKinematics` (the planning coordinates, in order,
+  and their position limits),
+* a :class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` over the same coordinates,
+  projected onto with :func:`ipd_drake.manifolds.constraints.project`, and
+* a ``SceneGraphCollisionChecker`` (configuration and edge collision checks).
+
+Every callable validates its input in Python before Drake sees it, because Drake answers some
+misuse (a wrong-size or NaN vector) with ``SystemExit``, which ``except Exception`` does not
+catch: a wrong shape raises ``ValueError``, a NaN/infinite or out-of-limits configuration is
+simply invalid (``False``, or ``None`` from the projection).
+
+Adjacent links. Drake filters every parent/child pair joined by a joint and every pair within a
+welded group (world-welded environment bodies count as welded to the robot base), nothing else:
+``right_l0``/``right_l2`` and other near-adjacent pairs are checked (see
+:func:`~ipd_drake.robots.scenes.filtered_robot_pairs`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+
+import numpy as np
+from pydrake.planning import SceneGraphCollisionChecker
+
+from ipd_drake.manifolds.constraints import ManifoldConstraint, ProjectionOptions, project
+from ipd_drake.planning.cbirrt import (
+    DistanceFn,
+    EdgeValidFn,
+    ProjectFn,
+    SampleFn,
+    SteerFn,
+    ValidFn,
+    euclidean_distance,
+    euclidean_steer,
+)
+from ipd_drake.robots.scenes import checked_collision_query, unchecked_moving_bodies
+
+_logger = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class PrimitiveCounters:
+    """How often the callables of an :class:`ArmPrimitives` ran (for benchmarks)."""
+
+    # is_valid_fn calls, and how many of them reached the collision checker.
+    config_checks: int = 0
+    config_collision_checks: int = 0
+    # is_edge_valid_fn calls, and how many reached the collision checker.
+    edge_checks: int = 0
+    edge_collision_checks: int = 0
+    # project_fn calls and their failures (None returned).
+    projections: int = 0
+    projection_failures: int = 0
+
+    def reset(self) -> None:
+        for field in dataclasses.fields(self):
+            setattr(self, field.name, 0)
+
+
+@dataclasses.dataclass
+class PlannerPrimitives:
+    """The planner's callables for a robot (see :func:`ipd_drake.planning.cbirrt.cbirrt`).
+
+    All take and return planning configurations, shape (nq,) in ``kinematics.joint_names``
+    order (rad for revolute, m for prismatic joints); ``distance_fn`` also takes (M, nq) rows.
+    Build with :func:`make_primitives`.
+    """
+
+    # sample_fn(rng) -> (nq,): uniform within the joint limits, drawn from rng only.
+    sample_fn: SampleFn
+    # distance_fn(q, Q) -> (M,): joint-space Euclidean distance (rad) from q to each row of Q.
+    distance_fn: DistanceFn
+    # steer_fn(q_from, q_to, step) -> (nq,): at most step (rad, L2) along the straight line.
+    steer_fn: SteerFn
+    # project_fn(q) -> (nq,) | None: onto the constraint within the joint limits; None on failure.
+    project_fn: ProjectFn
+    # is_valid_fn(q) -> bool: within joint limits and collision-free.
+    is_valid_fn: ValidFn
+    # is_edge_valid_fn(q1, q2) -> bool: both ends within limits, straight edge collision-free.
+    is_edge_valid_fn: EdgeValidFn
+    # (nq,) joint limits used (rad).
+    lower: np.ndarray
+    upper: np.ndarray
+    # The constraint projected onto.
+    constraint: ManifoldConstraint
+    # The projection options used (max_travel resolved).
+    projection_options: ProjectionOptions
+    # Edge interpolation step of the checker (rad).
+    edge_step_size: float
+    # Call counters.
+    counters: PrimitiveCounters
+
+    def planner_kwargs(self, *, with_sample_fn: bool = True) -> dict:
+        """The callables as keyword arguments of ``cbirrt`` (all six), or of
+        ``shortcut_smooth`` (``with_sample_fn=False``: it takes no sample_fn)."""
+        kwargs = dict(distance_fn=self.distance_fn, steer_fn=self.steer_fn,
+                      project_fn=self.project_fn, is_valid_fn=self.is_valid_fn,
+                      is_edge_valid_fn=self.is_edge_valid_fn)
+        if with_sample_fn:
+            kwargs["sample_fn"] = self.sample_fn
+        return kwargs
+
+
+def _position_indices(checker: SceneGraphCollisionChecker, joints) -> np.ndarray:
+    """Indices in the checker plant's position vector of (instance, joint) pairs."""
+    plant = checker.plant()
+    indices = []
+    for instance_name, name in joints:
+        if not plant.HasModelInstanceNamed(instance_name):
+            raise ValueError(f"the checker's plant has no model instance {instance_name!r}")
+        instance = plant.GetModelInstanceByName(instance_name)
+        if not plant.HasJointNamed(name, instance):
+            raise ValueError(f"the checker's plant has no joint {name!r} in {instance_name!r}")
+        joint = plant.GetJointByName(name, instance)
+        if joint.num_positions() != 1:
+            raise ValueError(f"joint {name!r} is not a 1-DoF joint")
+        indices.append(joint.position_start())
+    return np.array(indices, dtype=int)
+
+
+def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
+                    constraint: ManifoldConstraint, *, step_size: float,
+                    edge_step_size: float | None = None,
+                    projection_options: ProjectionOptions | None = None,
+                    max_projection_travel: float | None = None,
+                    joint_limit_margin: float = 0.0) -> PlannerPrimitives:
+    """Builds the planner's callables for a robot on a constraint manifold, among obstacles.
+
+    Args:
+        checker: the collision checker of the scene. Its plant holds the arm joints of
+            ``kinematics`` (by model instance and joint name); other positions of that plant (if
+            any) stay at their default values. Every body that moves with the arm must be part of
+            the checker's robot (see :func:`unchecked_moving_bodies`).
+        kinematics: a :class:`~ipd_drake.robots.kinematics.FrameKinematics` (or anything with
+            ``joints``, ``lower``, ``upper``, ``num_joints``); gives the coordinates' order and
+            limits. The constraint evaluates its own kinematics.
+        constraint: the manifold over the same joints (``ambient_dim == kinematics.num_joints``).
+        step_size: the planner's extension step (rad, L2); sets the default projection travel
+            limit.
+        edge_step_size: edge interpolation step (rad) set on the checker
+            (``checker.set_edge_step_size``, which changes it for every user of the checker);
+            None keeps the checker's own.
+        projection_options: options of :func:`ipd_drake.manifolds.constraints.project`; the default
+            ``ProjectionOptions()`` when None.
+        max_projection_travel: reject a projection that moves farther than this from its input
+            (rad, L2; CBiRRT2 rejects far projections, which would give long, off-manifold
+            edges). Used when ``projection_options.max_travel`` is infinite; None means
+            ``2 * step_size``; ``math.inf`` disables it.
+        joint_limit_margin: shrink the joint limits by this much on each side (rad).
+
+    Returns:
+        An :class:`ArmPrimitives`.
+
+    Raises:
+        ValueError: sizes disagree, a name is missing, a step is not positive, or a body that
+            moves with the arm is not part of the checker's robot.
+    """
+    if not (math.isfinite(step_size) and step_size > 0):
+        raise ValueError(f"step_size must be a positive number, got {step_size!r}")
+    nq = int(kinematics.num_joints)
+    if constraint.ambient_dim != nq:
+        raise ValueError(f"the constraint is over {constraint.ambient_dim} coordinates, the arm "
+                         f"has {nq} joints")
+    if edge_step_size is not None:
+        if not (math.isfinite(edge_step_size) and edge_step_size > 0):
+            raise ValueError(f"edge_step_size must be a positive number, got {edge_step_size!r}")
+        checker.set_edge_step_size(float(edge_step_size))
+    unchecked = unchecked_moving_bodies(checker)
+    if unchecked:
+        raise ValueError(f"bodies {unchecked} move with the robot but the collision checker "
+                         "treats them as environment (never checked against the scene); add "
+                         "their model instances to the checker's robot_model_instances")
+    lower = np.array(kinematics.lower, dtype=float) + joint_limit_margin
+    upper = np.array(kinematics.upper, dtype=float) - joint_limit_margin
+    if lower.shape != (nq,) or upper.shape != (nq,) or not np.all(lower <= upper):
+        raise ValueError(f"bad joint limits (margin {joint_limit_margin}): {lower}, {upper}")
+    lower.flags.writeable = False
+    upper.flags.writeable = False
+
+    options = dataclasses.replace(projection_options or ProjectionOptions())
+    if not options.max_travel < math.inf:
+        options.max_travel = (2.0 * step_size if max_projection_travel is None
+                              else float(max_projection_travel))
+
+    plant = checker.plant()
+    position_indices = _position_indices(checker, kinematics.joints)
+    whole = (plant.num_positions() == nq and np.array_equal(position_indices, np.arange(nq)))
+    # The plant's other positions (if any) stay at their defaults.
+    q_full = None if whole else plant.GetPositions(plant.CreateDefaultContext()).copy()
+    counters = PrimitiveCounters()
+    ones = np.ones(nq)
+    config_free = checker.CheckConfigCollisionFree
+    edge_free = checker.CheckEdgeCollisionFree
+
+    def as_q(q, name: str) -> np.ndarray:
+        # Shape errors are programming errors: raise. (Drake would abort through SystemExit.)
+        try:
+            q = np.asarray(q, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{name} must be {nq} numbers: {e}") from None
+        if q.shape != (nq,):
+            raise ValueError(f"{name} must have shape ({nq},), got {q.shape}")
+        return q
+
+    def usable(q: np.ndarray) -> bool:
+        # Finite (a dot product is NaN/inf when an entry is; confirm element-wise only then)
+        # and within the joint limits (NaN compares False, so check finiteness first).
+        if not math.isfinite(q.dot(ones)) and not np.isfinite(q).all():
+            return False
+        return bool((q >= lower).all() and (q <= upper).all())
+
+    def full(q: np.ndarray) -> np.ndarray:
+        if q_full is None:
+            return q
+        out = q_full.copy()
+        out[position_indices] = q
+        return out
+
+    def is_valid_fn(q) -> bool:
+        q = as_q(q, "q")
+        counters.config_checks += 1
+        if not usable(q):
+            return False
+        counters.config_collision_checks += 1
+        return checked_collision_query(config_free, full(q))
+
+    def is_edge_valid_fn(q1, q2) -> bool:
+        q1 = as_q(q1, "q1")
+        q2 = as_q(q2, "q2")
+        counters.edge_checks += 1
+        # The joint-limit box is convex: a straight edge between ends within it stays within.
+        if not (usable(q1) and usable(q2)):
+            return False
+        counters.edge_collision_checks += 1
+        return checked_collision_query(edge_free, full(q1), full(q2))
+
+    def project_fn(q):
+        q = as_q(q, "q")
+        counters.projections += 1
+        if not math.isfinite(q.dot(ones)) and not np.isfinite(q).all():
+            counters.projection_failures += 1
+            return None
+        result = project(np.clip(q, lower, upper), constraint, options=options, lower=lower,
+                         upper=upper)
+        if not result.success or not math.isfinite(result.q.dot(ones)):
+            counters.projection_failures += 1
+            return None
+        return result.q
+
+    def sample_fn(rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(lower, upper)
+
+    return PlannerPrimitives(sample_fn=sample_fn, distance_fn=euclidean_distance,
+                         steer_fn=euclidean_steer, project_fn=project_fn,
+                         is_valid_fn=is_valid_fn, is_edge_valid_fn=is_edge_valid_fn,
+                         lower=lower, upper=upper, constraint=constraint,
+                         projection_options=options,
+                         edge_step_size=float(checker.edge_step_size()), counters=counters)

@@ -1,0 +1,2 @@
+"""Visualization of finished results: Meshcat replays and static HTML. Nothing imports it but
+the command line, domains' replay functions, scripts and notebooks."""

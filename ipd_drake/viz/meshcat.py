@@ -1,0 +1,135 @@
+"""Meshcat views of finished results: replays, constraint regions, keyframe samples, static HTML.
+
+Everything here takes finished data (a scene file, a joint-space path, points) plus a
+``pydrake.geometry.Meshcat``; nothing computational imports this module. The Meshcat server is
+bound to localhost only (Drake's default host is every interface).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import (
+    Box,
+    Cylinder,
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    Rgba,
+    Sphere,
+)
+from pydrake.math import RigidTransform
+
+from ipd_drake import atomic
+from ipd_drake.robots.scenes import build_robot_diagram
+
+_logger = logging.getLogger(__name__)
+
+
+def make_meshcat(port: int | None = None) -> Meshcat:
+    """A Meshcat server on localhost only (port None: the first free one from 7000)."""
+    params = MeshcatParams()
+    params.host = "localhost"
+    if port is not None:
+        params.port = int(port)
+    meshcat = Meshcat(params)
+    _logger.info(f"Meshcat serving at {meshcat.web_url()}")
+    return meshcat
+
+
+def publish_joint_path(meshcat: Meshcat, *, path: np.ndarray, scene: str | os.PathLike | None =
+                       None, scene_text: str | None = None, model_instance: str = "sawyer",
+                       duration_s: float | None = None, seconds_per_waypoint: float = 0.05,
+                       prefix: str = "scene") -> float:
+    """Records an animation of ``path`` (M, nq) for the model instance's positions.
+
+    The scene is built anew (a visual copy, independent of any planning plant) with a
+    MeshcatVisualizer for its illustration geometry; the recording is published to ``meshcat``
+    so the browser's animation controls (and :func:`export_static_html`) can replay it.
+
+    Returns:
+        The animation's duration (s).
+    """
+    path = np.atleast_2d(np.asarray(path, dtype=float))
+    if path.shape[0] == 0 or not np.isfinite(path).all():
+        raise ValueError("publish_joint_path needs a non-empty, finite (M, nq) path")
+    robot = build_robot_diagram(scene=scene, scene_text=scene_text, meshcat=meshcat,
+                                meshcat_prefix=prefix)
+    plant = robot.plant()
+    instance = plant.GetModelInstanceByName(model_instance)
+    if plant.num_positions(instance) != path.shape[1]:
+        raise ValueError(f"path has {path.shape[1]} columns; model instance '{model_instance}' "
+                         f"has {plant.num_positions(instance)} positions")
+    diagram = robot
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    visualizer = _find_visualizer(diagram)
+    dt = (duration_s / max(1, path.shape[0] - 1)) if duration_s else seconds_per_waypoint
+    visualizer.StartRecording(set_transforms_while_recording=False)
+    for k, q in enumerate(path):
+        context.SetTime(k * dt)
+        plant.SetPositions(plant_context, instance, q)
+        diagram.ForcedPublish(context)
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    return (path.shape[0] - 1) * dt
+
+
+def _find_visualizer(diagram) -> MeshcatVisualizer:
+    for system in diagram.GetSystems():
+        if isinstance(system, MeshcatVisualizer):
+            return system
+    raise RuntimeError("the diagram has no MeshcatVisualizer")
+
+
+def draw_points(meshcat: Meshcat, path: str, points_W: np.ndarray, *, radius: float = 0.01,
+                rgba: Rgba = Rgba(1.0, 0.6, 0.0, 0.9)) -> None:
+    """Small spheres at (N, 3) world points (e.g. keyframe samples' end-effector positions)."""
+    points_W = np.atleast_2d(np.asarray(points_W, dtype=float))
+    for k, p in enumerate(points_W):
+        meshcat.SetObject(f"{path}/{k}", Sphere(radius), rgba)
+        meshcat.SetTransform(f"{path}/{k}", RigidTransform(p))
+
+
+def draw_polyline(meshcat: Meshcat, path: str, points_W: np.ndarray, *, line_width: float = 3.0,
+                  rgba: Rgba = Rgba(0.1, 0.1, 0.1, 1.0)) -> None:
+    """A line through (N, 3) world points (e.g. the end-effector trace of a trajectory)."""
+    points_W = np.atleast_2d(np.asarray(points_W, dtype=float))
+    meshcat.SetLine(path, points_W.T, line_width, rgba)
+
+
+def draw_box_region(meshcat: Meshcat, path: str, *, X_WB: RigidTransform, size: Sequence[float],
+                    rgba: Rgba = Rgba(0.2, 0.6, 1.0, 0.25)) -> None:
+    """A translucent box (a position region), centred at X_WB with full extents ``size`` (m)."""
+    meshcat.SetObject(path, Box(*size), rgba)
+    meshcat.SetTransform(path, X_WB)
+
+
+def draw_cylinder_region(meshcat: Meshcat, path: str, *, X_WC: RigidTransform, radius: float,
+                         length: float, rgba: Rgba = Rgba(0.2, 0.8, 0.3, 0.25)) -> None:
+    """A translucent cylinder along the frame's z axis (e.g. a centring region)."""
+    meshcat.SetObject(path, Cylinder(radius, length), rgba)
+    meshcat.SetTransform(path, X_WC)
+
+
+def export_static_html(meshcat: Meshcat, filename: str | os.PathLike) -> Path:
+    """Writes the current scene and recording as one HTML file that opens without a server."""
+    filename = atomic.write_text(filename, meshcat.StaticHtml())
+    _logger.info(f"wrote {filename} ({filename.stat().st_size / 1e6:.1f} MB)")
+    return filename
+
+
+def serve_until_interrupted(meshcat: Meshcat) -> None:
+    """Keeps the process (and its Meshcat server on localhost) alive until Ctrl-C."""
+    import time
+
+    _logger.debug(f"serving {meshcat.web_url()} until Ctrl-C")
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass

@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+
+import ipd_drake.manifolds.constraints as mut
+
+
+class Circle:
+    """|q| = 1 in 2-D."""
+
+    ambient_dim = 2
+    codim = 1
+    tolerance = np.array([1e-3])
+
+    def value(self, q):
+        return np.array([np.hypot(*q) - 1.0])
+
+    def jacobian(self, q):
+        return (q / np.hypot(*q))[None, :]
+
+
+def test_protocol_and_projection():
+    c = Circle()
+    assert isinstance(c, mut.ManifoldConstraint)
+    r = mut.project(np.array([2.0, 1.0]), c)
+    assert r.success and abs(np.hypot(*r.q) - 1.0) <= 0.01 * 1e-3
+    assert mut.is_satisfied(c, r.q)
+
+
+def test_step_fraction_takes_that_share_of_the_step():
+    c = Circle()
+    one = mut.project(np.array([3.0, 0.0]), c,
+                      options=mut.ProjectionOptions(max_iterations=1, step_fraction=0.25))
+    # One Gauss-Newton step from (3, 0) lands on (1, 0); a quarter of it on (2.5, 0).
+    np.testing.assert_allclose(one.q, [2.5, 0.0], atol=1e-6)
+    full = mut.project(np.array([3.0, 0.0]), c)
+    quarter = mut.project(np.array([3.0, 0.0]), c,
+                          options=mut.ProjectionOptions(step_fraction=0.25))
+    assert full.success and quarter.success and quarter.iterations > full.iterations
+
+
+def test_projection_respects_box_and_reports_failure():
+    c = Circle()
+    r = mut.project(np.array([2.0, 0.0]), c, lower=np.array([1.5, -1.0]),
+                    upper=np.array([3.0, 1.0]))
+    assert not r.success and r.reason
+    assert np.all(r.q >= [1.5, -1.0])
+
+
+def test_stacked_and_unconstrained():
+    u = mut.Unconstrained(2)
+    assert mut.combine([], 2).codim == 0
+    assert mut.combine([Circle()], 2).codim == 1
+    s = mut.combine([Circle(), Circle()], 2)
+    assert s.codim == 2 and s.tolerance.shape == (2,)
+    assert u.value(np.zeros(2)).shape == (0,)
+    assert mut.project(np.ones(2), u).success
+    with pytest.raises(ValueError):
+        mut.StackedConstraint([])
+
+
+def test_band_residual_and_slope():
+    g = np.array([-1.0, 0.5, 3.0])
+    np.testing.assert_allclose(mut.band_residual(g, 0.0, 1.0), [-1.0, 0.0, 2.0])
+    np.testing.assert_allclose(mut.band_slope(g, 0.0, 1.0), [1.0, 0.0, 1.0])
+    assert mut.band_residual(2.0, 0.0, 1.0) == 1.0 and mut.band_slope(0.5, 0.0, 1.0) == 0.0
