@@ -21,13 +21,7 @@ import sys
 from collections.abc import Sequence
 
 from ipd_drake import __version__
-from ipd_drake.cli.common import (
-    EXIT_INPUT_ERROR,
-    add_command,
-    add_group,
-    positive_float,
-    report_specs,
-)
+from ipd_drake.cli.common import EXIT_INPUT_ERROR, add_command, add_group, positive_float
 from ipd_drake.lfd.demonstrations import DemonstrationFormatError
 
 # Errors reported as "error: <message>" without a traceback.
@@ -71,6 +65,19 @@ def cmd_demos_inspect(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- report
+def report_specs(domain_names) -> dict:
+    """The report specs (units, the paper's numbers) of the named domains, from the registry."""
+    from ipd_drake import domains
+
+    out = {}
+    for name in domain_names:
+        if name in domains.REGISTRY:
+            entry = domains.get(name)
+            if entry.report_spec is not None:
+                out[name] = entry.report_spec()
+    return out
+
+
 def cmd_report(args: argparse.Namespace) -> int:
     """``report DIR``: summary tables (paper layout, Markdown and CSV) and PNG plots."""
     from ipd_drake import domains

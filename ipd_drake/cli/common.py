@@ -2,7 +2,8 @@
 
 Domain commands (``ipd_drake/domains/<domain>/cli.py``) are thin: parse, load the config, call
 one package function, print. They build their flags from here so every command spells them the
-same way, with the defaults taken from the domain's config (never copied).
+same way, with the defaults taken from the domain's config (never copied). This module sits
+below the domains: it imports method layers only (never a domain, nor the registry).
 """
 
 from __future__ import annotations
@@ -97,17 +98,20 @@ EVALUATE_FIELDS = {"demos": "demos", "participants": "participants", "trials": "
                    "sampling": "samplings", "ip_method": "ip_methods", "obstacle": "obstacles",
                    "segment_time_limit": "planner.max_time_s", "seed": "seed",
                    "synthetic_seed": "synthetic_seed", "synthetic_noise": "synthetic_noise_level",
-                   "trial_time_budget": "trial_time_budget_s", "out": "out"}
+                   "trial_time_budget": "trial_time_budget_s", "out": "out",
+                   "segment_planner": "segment_planner"}
 
 
 def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
-                           obstacles: bool = False) -> None:
+                           obstacles: bool = False, segment_planners: bool = False) -> None:
     """The flags of an ``evaluate`` command; each left out keeps the --config / default value.
 
     Args:
         parser: the command's parser.
         defaults: the domain's default config (its values go into the help texts).
         obstacles: the domain has the obstacle condition.
+        segment_planners: offer ``--segment-planner`` (domains with a Euclidean joint-space
+            metric, where OMPL's planners apply).
     """
     from ipd_drake.evaluation.config import IP_METHODS, OBSTACLES
     from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
@@ -135,6 +139,12 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
                         help="per-segment planning time limit in s (the paper's "
                              f"{defaults.planner.max_time_s:g})")
     parser.add_argument("--seed", type=non_negative_int, help=f"base seed ({defaults.seed})")
+    if segment_planners:
+        from ipd_drake.planning.segment import SEGMENT_PLANNERS
+
+        parser.add_argument("--segment-planner", choices=SEGMENT_PLANNERS,
+                            help=f"the planner of every segment ({defaults.segment_planner}; "
+                                 "OMPL's need the optional ompl package)")
     add_synthetic_arguments(parser, defaults)
     parser.add_argument("--out", help=f"output folder ({defaults.out}): trials.db (the trial "
                                       "store), trials.csv, summaries, plots")
@@ -233,16 +243,3 @@ def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str
     files = write_report(out, specs=report_specs)
     print(f"wrote {result.trials_csv}, " + ", ".join(str(f) for f in files))
     return result, 0
-
-
-def report_specs(domain_names) -> dict:
-    """The report specs of the named domains, from the registry."""
-    from ipd_drake import domains
-
-    out = {}
-    for name in domain_names:
-        if name in domains.REGISTRY:
-            entry = domains.get(name)
-            if entry.report_spec is not None:
-                out[name] = entry.report_spec()
-    return out

@@ -202,6 +202,42 @@ def _canonical(value: Any) -> Any:
     return json.loads(json.dumps(value, sort_keys=True, allow_nan=True, default=_json_default))
 
 
+def fingerprint_differences(old: Any, new: Any, *, path: str = "",
+                            limit: int = 6) -> list[str]:
+    """Human-readable differences between two fingerprints, e.g.
+    ``demos.1[2].labels changed`` or ``base_seed: 3 -> 4`` (at most ``limit``)."""
+    out: list[str] = []
+
+    def walk(a, b, where):
+        if len(out) >= limit:
+            return
+        if isinstance(a, Mapping) and isinstance(b, Mapping):
+            for k in sorted(set(a) | set(b), key=str):
+                here = f"{where}.{k}" if where else str(k)
+                if k not in a:
+                    out.append(f"{here} added")
+                elif k not in b:
+                    out.append(f"{here} removed")
+                else:
+                    walk(a[k], b[k], here)
+            return
+        if isinstance(a, list) and isinstance(b, list):
+            if len(a) != len(b):
+                out.append(f"{where}: {len(a)} -> {len(b)} entries")
+                return
+            for k, (x, y) in enumerate(zip(a, b, strict=True)):
+                walk(x, y, f"{where}[{k}]")
+            return
+        if a != b:
+            if isinstance(a, str) and len(a) == 64 and isinstance(b, str):  # a digest
+                out.append(f"{where} changed")
+            else:
+                out.append(f"{where}: {a!r} -> {b!r}")
+
+    walk(old, new, path)
+    return out
+
+
 # ----------------------------------------------------------------------------- trial store
 
 
@@ -312,11 +348,11 @@ class TrialStore:
             return
         old = meta.get("fingerprint")
         if old != fingerprint:
-            keys = sorted(set(old or {}) | set(fingerprint))
-            differing = [k for k in keys if (old or {}).get(k) != fingerprint.get(k)]
-            raise BatchError(f"{where} holds a different batch (differs in: "
-                             f"{', '.join(differing)}); resume it with the same settings, or "
-                             "use another output folder or --overwrite")
+            changes = fingerprint_differences(old, fingerprint)
+            raise BatchError(f"{where} holds a different batch; what changed: "
+                             f"{'; '.join(changes) or 'its description'}. Resume it with the "
+                             "same settings and data, or use another output folder or "
+                             "--overwrite")
         if meta.get("columns") != self.columns:
             raise BatchError(f"{where} has columns {meta.get('columns')}, this batch "
                              f"{self.columns}; use another output folder or --overwrite")

@@ -31,6 +31,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from ipd_drake import atomic
 from ipd_drake.lfd.keyframes import KeyframeModelOptions
 from ipd_drake.omega.points import IntersectionMethod, OmegaOptions
+from ipd_drake.planning.segment import SEGMENT_PLANNERS
 from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS, SequencingOptions
 
 #: The intersection-point methods, in the paper's order.
@@ -100,6 +101,9 @@ class EvaluationConfig:
     uniform_fraction: float = 0.1
     # Candidates tried per transition before the intersection counts as failed.
     max_candidates: int = 20
+    # The segment planner: "cbirrt" (ours), or OMPL's "ompl-projected", "ompl-atlas",
+    # "ompl-tangent-bundle" (the optional ompl package; Euclidean joint-space metrics only).
+    segment_planner: str = "cbirrt"
     # Wall-clock budget of one trial (s); a trial over it is a timeout failure.
     trial_time_budget_s: float = 600.0
     # Output folder (trials.db, trials.csv, summaries, plots).
@@ -109,7 +113,7 @@ class EvaluationConfig:
         """The sequencing options of every trial (method and sampling come from its key)."""
         return SequencingOptions(planner=self.planner, uniform_fraction=self.uniform_fraction,
                                  max_candidates=self.max_candidates, omega=self.omega,
-                                 smoothing=self.smoothing)
+                                 smoothing=self.smoothing, segment_planner=self.segment_planner)
 
     def synthetic_base_seed(self) -> int:
         """The synthetic demonstrators' seed."""
@@ -130,6 +134,7 @@ class EvaluationConfig:
         if self.uniform_fraction > 1:
             raise ConfigError(f"uniform_fraction must be in [0, 1], got {self.uniform_fraction}")
         _check_int("max_candidates", self.max_candidates, 1)
+        _check_list("segment_planner", [self.segment_planner], SEGMENT_PLANNERS)
         _check_number("trial_time_budget_s", self.trial_time_budget_s, strict=True)
         _check_number("planner.step_size", self.planner.step_size, strict=True)
         _check_number("planner.max_time_s", self.planner.max_time_s, strict=True)

@@ -9,7 +9,7 @@ record the batch store keeps, ``trials.csv`` holds and the report reads.
 :func:`batch_fingerprint` is the one description of everything that changes a batch's results
 (the demonstrations' times, configurations and labels, every option, the seed, the code
 version); a resume whose fingerprint differs is refused with the differences spelled out
-(:func:`fingerprint_differences`). :class:`IpdRelaxationTask` is the batch engine's task for any
+(:func:`ipd_drake.evaluation.batch.fingerprint_differences`). :class:`IpdRelaxationTask` is the batch engine's task for any
 domain: a domain subclass says how to set up its problems and models and how to turn a plan
 into a row.
 """
@@ -159,42 +159,6 @@ def batch_fingerprint(*, domain: str, base_seed: int,
             "demos": {p: [demonstration_digest(d) for d in demos]
                       for p, demos in sorted(demos_by_participant.items())},
             "extra": {k: plain(v) for k, v in (extra or {}).items()}}
-
-
-def fingerprint_differences(old: Any, new: Any, *, path: str = "",
-                            limit: int = 6) -> list[str]:
-    """Human-readable differences between two fingerprints, e.g.
-    ``demos.1[2].labels changed`` or ``base_seed: 3 -> 4`` (at most ``limit``)."""
-    out: list[str] = []
-
-    def walk(a, b, where):
-        if len(out) >= limit:
-            return
-        if isinstance(a, Mapping) and isinstance(b, Mapping):
-            for k in sorted(set(a) | set(b), key=str):
-                here = f"{where}.{k}" if where else str(k)
-                if k not in a:
-                    out.append(f"{here} added")
-                elif k not in b:
-                    out.append(f"{here} removed")
-                else:
-                    walk(a[k], b[k], here)
-            return
-        if isinstance(a, list) and isinstance(b, list):
-            if len(a) != len(b):
-                out.append(f"{where}: {len(a)} -> {len(b)} entries")
-                return
-            for k, (x, y) in enumerate(zip(a, b, strict=True)):
-                walk(x, y, f"{where}[{k}]")
-            return
-        if a != b:
-            if isinstance(a, str) and len(a) == 64 and isinstance(b, str):  # a digest
-                out.append(f"{where} changed")
-            else:
-                out.append(f"{where}: {a!r} -> {b!r}")
-
-    walk(old, new, path)
-    return out
 
 
 # ----------------------------------------------------------------------------- the task

@@ -18,7 +18,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
-
 from ipd_drake.lfd.demonstrations import Demonstration, DemonstrationFormatError
 from ipd_drake.manifolds.constraints import ManifoldConstraint, is_satisfied
 

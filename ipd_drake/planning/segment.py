@@ -45,6 +45,11 @@ class SegmentCallables:
     is_valid_fn: ValidFn
     # is_edge_valid_fn(q1, q2) -> bool: collision along the straight edge.
     is_edge_valid_fn: EdgeValidFn
+    # The segment's manifold (anything with codim, tolerance, value(q), jacobian(q)) and the
+    # (nq,) configuration bounds, for planners that need them (OMPL's); None when unknown.
+    constraint: object | None = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
 
     def without_sampler(self) -> dict:
         """The five callables smoothing and densification take, as keyword arguments."""
@@ -95,6 +100,36 @@ class CbirrtPlanner:
                       project_fn=callables.project_fn, is_valid_fn=callables.is_valid_fn,
                       is_edge_valid_fn=callables.is_edge_valid_fn, options=self.options,
                       rng=rng)
+
+
+#: Segment planners by name: ours, and OMPL's (optional) in three constrained state spaces.
+SEGMENT_PLANNERS = ("cbirrt", "ompl-projected", "ompl-atlas", "ompl-tangent-bundle")
+
+
+def make_segment_planner(name: str, options: CbirrtOptions) -> SegmentPlanner:
+    """The segment planner ``name`` with the step, time limit and tolerance of ``options``.
+
+    OMPL's planners take ``options.step_size`` as RRTConnect's range (the projected space; the
+    atlas spaces use their chart radius), the connection tolerance as their geodesic step
+    ``delta`` and ``options.max_time_s`` as their time limit.
+
+    Raises:
+        ValueError: unknown name, or an OMPL planner without the ``ompl`` package.
+    """
+    if name == "cbirrt":
+        return CbirrtPlanner(options)
+    if name not in SEGMENT_PLANNERS:
+        raise ValueError(f"unknown segment planner {name!r}; choose one of "
+                         f"{', '.join(SEGMENT_PLANNERS)}")
+    from ipd_drake.planning.ompl_planners import SPACES, OmplPlanner, ompl_available
+
+    if not ompl_available():
+        raise ValueError(f"segment planner {name!r} needs OMPL: pip install 'ompl==2.0.1' "
+                         "(the [bench] extra)")
+    return OmplPlanner(space=SPACES[name], step_size=float(options.step_size),
+                       connection_tolerance=options.resolved_connection_tolerance(),
+                       max_time_s=float(options.max_time_s),
+                       delta=options.resolved_connection_tolerance())
 
 
 @dataclasses.dataclass

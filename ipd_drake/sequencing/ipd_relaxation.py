@@ -23,9 +23,10 @@ from ipd_drake.lfd.keyframes import KeyframeModel
 from ipd_drake.omega.points import IntersectionMethod, IntersectionPoint, OmegaOptions
 from ipd_drake.planning.cbirrt import CbirrtOptions, PlanResult
 from ipd_drake.planning.segment import (
-    CbirrtPlanner,
+    SEGMENT_PLANNERS,
     SegmentPlanner,
     SmoothingOptions,
+    make_segment_planner,
     plan_segment,
 )
 from ipd_drake.sequencing.problem import Segment, SmppProblem
@@ -58,6 +59,9 @@ class SequencingOptions:
     omega: OmegaOptions = dataclasses.field(default_factory=OmegaOptions)
     # Shortcut smoothing and densification of every segment.
     smoothing: SmoothingOptions = dataclasses.field(default_factory=SmoothingOptions)
+    # The segment planner: "cbirrt" (ours) or one of OMPL's ("ompl-projected", "ompl-atlas",
+    # "ompl-tangent-bundle"; needs the optional ompl package).
+    segment_planner: str = "cbirrt"
 
     def validate(self) -> None:
         """Raises ValueError naming the first invalid field."""
@@ -70,6 +74,9 @@ class SequencingOptions:
                 self.max_candidates or self.max_candidates < 1:
             raise ValueError(f"max_candidates must be an integer >= 1, got "
                              f"{self.max_candidates!r}")
+        if self.segment_planner not in SEGMENT_PLANNERS:
+            raise ValueError(f"unknown segment planner {self.segment_planner!r}; choose one of "
+                             f"{', '.join(SEGMENT_PLANNERS)}")
         self.planner.validate()
         self.smoothing.validate()
 
@@ -159,14 +166,15 @@ def plan_ipd_relaxation(problem: SmppProblem, model: KeyframeModel, goal: np.nda
         goal: (nq,) the final configuration (coordinates that do not move in the last
             segment are taken from the last intersection point).
         options: method, sampling, planner and optimisation options.
-        planner: the segment planner; ``CbirrtPlanner(options.planner)`` when None.
+        planner: the segment planner; ``options.segment_planner`` built from
+            ``options.planner`` when None.
         rng: the only source of randomness.
 
     Returns:
         A SequencePlan; on failure success=False and failure_reason names the failing part.
     """
     method = IntersectionMethod.parse(options.method)
-    planner = planner or CbirrtPlanner(options.planner)
+    planner = planner or make_segment_planner(options.segment_planner, options.planner)
     omega = options.omega
     if method is IntersectionMethod.CO:
         omega = dataclasses.replace(omega, keyframe_weight=0.0)

@@ -113,6 +113,10 @@ class SetProblem:
     def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) of the configuration (the ``lower`` / ``upper`` attributes)."""
+        return np.asarray(self.lower, dtype=float), np.asarray(self.upper, dtype=float)
+
     def distance(self, q: np.ndarray, Q: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
@@ -143,10 +147,12 @@ class SetProblem:
         def project_fn(q):
             return self.project(q, planning)
 
+        lower, upper = self.bounds()
         callables = SegmentCallables(sample_fn=self.sample_uniform, distance_fn=self.distance,
                                      steer_fn=self.steer, project_fn=project_fn,
                                      is_valid_fn=self.is_valid,
-                                     is_edge_valid_fn=self.is_edge_valid)
+                                     is_edge_valid_fn=self.is_edge_valid, constraint=planning,
+                                     lower=lower, upper=upper)
         return Segment(index, ids, constraint, planning, callables)
 
     def transition_point(self, sequence: Sequence[ConstraintSet], index: int,

@@ -112,7 +112,7 @@ def test_store_commits_rows_and_guards_resume(tmp_path):
     # An existing batch is neither silently extended nor discarded.
     with pytest.raises(mut.BatchError, match="--resume"):
         mut.evaluate(task, keys, out_dir=tmp_path, executor=mut.InProcessExecutor())
-    with pytest.raises(mut.BatchError, match="differs in: base_seed"):
+    with pytest.raises(mut.BatchError, match="what changed: base_seed: 0 -> 1"):
         mut.evaluate(FakeTask(base_seed=1), keys, out_dir=tmp_path, resume=True,
                      executor=mut.InProcessExecutor())
     # Resume runs only what is missing (here: one more trial), and the plan may grow.

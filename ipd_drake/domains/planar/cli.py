@@ -15,10 +15,9 @@ from ipd_drake.cli.common import (
     evaluation_config,
     non_negative_int,
     positive_int,
-    report_specs,
     run_batch_command,
 )
-from ipd_drake.domains.planar.experiment import PlanarEvaluationConfig
+from ipd_drake.domains.planar.experiment import REPORT_SPEC, PlanarEvaluationConfig
 from ipd_drake.evaluation.config import IP_METHODS
 from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
 
@@ -78,7 +77,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out = output_folder(config.out, flag="--out")
     task, keys = build_task(config, load_planar_participants(config))
     result, code = run_batch_command(args, config, task, keys, desc="planar trials",
-                                     report_specs=report_specs(["planar"]))
+                                     report_specs={"planar": REPORT_SPEC})
     if result is not None:
         print((out / "summary.md").read_text(encoding="utf-8"))
     return code

@@ -35,6 +35,8 @@ class PlanarProblem(SetProblem):
         self.nq = self.domain.nq
         self.start = self.domain.start
         self.goal = self.domain.goal
+        self.lower = self.domain.lower
+        self.upper = self.domain.upper
         self._projection = ProjectionOptions(
             tolerance_scale=self.options.projection_tolerance_scale,
             max_iterations=self.options.projection_max_iterations,

@@ -15,10 +15,9 @@ from ipd_drake.cli.common import (
     evaluation_config,
     non_negative_int,
     positive_int,
-    report_specs,
     run_batch_command,
 )
-from ipd_drake.domains.pouring.experiment import PouringEvaluationConfig
+from ipd_drake.domains.pouring.experiment import REPORT_SPEC, PouringEvaluationConfig
 from ipd_drake.evaluation.config import IP_METHODS
 from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
 
@@ -80,7 +79,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     out = output_folder(config.out, flag="--out")
     task, keys = build_task(config, load_pouring_participants(config))
     result, code = run_batch_command(args, config, task, keys, desc="pouring trials",
-                                     report_specs=report_specs(["pouring"]))
+                                     report_specs={"pouring": REPORT_SPEC})
     if result is not None:
         print((out / "summary.md").read_text(encoding="utf-8"))
     return code
@@ -110,4 +109,4 @@ def register(groups: dict) -> None:
     p.add_argument("--out", default="out/demo_pouring", help="output folder for the replay")
     e = add_command(groups["evaluate"], "pouring", cmd_evaluate,
                     "the pouring task: trials.csv, summary.csv, summary.md (Table III layout)")
-    add_evaluate_arguments(e, defaults, obstacles=True)
+    add_evaluate_arguments(e, defaults, obstacles=True, segment_planners=True)
