@@ -32,7 +32,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Sequence
-from typing import Protocol, runtime_checkable
+from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -397,3 +397,104 @@ def project_to_tsr(q0: np.ndarray, constraint, kinematics, *,
     q0 = np.clip(kinematics.validate(q0), kinematics.lower, kinematics.upper)
     return project(q0, constraint, options=options, lower=kinematics.lower,
                    upper=kinematics.upper)
+
+
+class PoseTerm(NamedTuple):
+    """One residual of a constraint id: of ``frame``'s pose measured in ``measured_in``.
+
+    None for ``frame`` means the :class:`ConstraintSets`' default frame; None for
+    ``measured_in`` the world.
+    """
+
+    residual: PoseResidual
+    frame: object = None
+    measured_in: object = None
+
+
+class ConstraintSets:
+    """A domain's constraints by id, and the constraint of any set of ids (cached).
+
+    Each id maps to one residual of the default frame's pose, or to a list of
+    :class:`PoseTerm` (several frames, absolute or relative). The constraint of a set stacks the
+    terms of its ids in id order: one :class:`FrameConstraint` per (frame, measured-in frame),
+    in order of first appearance (one FK evaluation serves all residuals of a frame), a
+    :class:`~ipd_drake.manifolds.constraints.StackedConstraint` of them when there are
+    several, :class:`~ipd_drake.manifolds.constraints.Unconstrained` for the empty set. Not
+    thread-safe (the constraints cache poses): one instance per thread.
+
+    Attributes:
+        kinematics: the planning coordinates' kinematics.
+        constraint_ids: the known ids, sorted.
+    """
+
+    def __init__(self, kinematics, terms, *, frame=None, domain: str = ""):
+        """Args:
+            kinematics: a :class:`~ipd_drake.robots.kinematics.FrameKinematics`.
+            terms: id -> a PoseResidual (of ``frame``) or a sequence of PoseTerm.
+            frame: the default frame; the kinematics' ``frame_E`` when None.
+            domain: the domain's name, for messages.
+        """
+        self.kinematics = kinematics
+        self._frame = frame
+        self.domain = str(domain)
+        self.terms: dict[int, tuple[PoseTerm, ...]] = {}
+        for key, value in terms.items():
+            items = [value] if not isinstance(value, (list, tuple)) else list(value)
+            self.terms[int(key)] = tuple(t if isinstance(t, PoseTerm) else PoseTerm(t)
+                                         for t in items)
+        self.constraint_ids = tuple(sorted(self.terms))
+        self._cache: dict = {}
+
+    @property
+    def frame(self):
+        """The default frame (resolved when first needed)."""
+        if self._frame is None:
+            self._frame = self.kinematics.frame_E
+        elif isinstance(self._frame, str):
+            self._frame = self.kinematics.frame(self._frame)
+        return self._frame
+
+    def ids(self, ids) -> tuple[int, ...]:
+        """``ids`` sorted and unique; ValueError for an unknown id."""
+        ids = tuple(sorted(set(int(i) for i in ids)))
+        unknown = [i for i in ids if i not in self.terms]
+        if unknown:
+            raise ValueError(f"{self.domain or 'the'} domain has no constraint id(s) {unknown}; "
+                             f"known: {list(self.constraint_ids)}")
+        return ids
+
+    def label(self, ids) -> str:
+        """"(1,2)" for the set {1, 2}."""
+        return "(" + ",".join(str(i) for i in self.ids(ids)) + ")"
+
+    def constraint_for_set(self, ids):
+        """The constraint that every id in ``ids`` holds (cached per set)."""
+        from ipd_drake.manifolds.constraints import StackedConstraint, Unconstrained
+
+        key = self.ids(ids)
+        if key not in self._cache:
+            groups: dict[tuple, list] = {}
+            for i in key:
+                for term in self.terms[i]:
+                    frame = self.frame if term.frame is None else self.kinematics.frame(
+                        term.frame)
+                    measured = (None if term.measured_in is None
+                                else self.kinematics.frame(term.measured_in))
+                    group = (frame.index(), None if measured is None else measured.index())
+                    groups.setdefault(group, [frame, measured, []])[2].append(term.residual)
+            parts = [FrameConstraint(self.kinematics, frame, residuals, measured_in=measured,
+                                     name=self.label(key))
+                     for frame, measured, residuals in groups.values()]
+            if not parts:
+                self._cache[key] = Unconstrained(self.kinematics.num_joints)
+            elif len(parts) == 1:
+                self._cache[key] = parts[0]
+            else:
+                self._cache[key] = StackedConstraint(parts)
+        return self._cache[key]
+
+    def satisfied(self, ids, q: np.ndarray, *, scale: float = 1.0) -> bool:
+        """True when every residual of the set is within scale * tolerance at q."""
+        from ipd_drake.manifolds.constraints import is_satisfied
+
+        return is_satisfied(self.constraint_for_set(ids), q, scale=scale)

@@ -47,9 +47,9 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
-from ipd_drake.manifolds.constraints import ManifoldConstraint, Unconstrained, is_satisfied
+from ipd_drake.manifolds.constraints import ManifoldConstraint
 from ipd_drake.manifolds.pose import (
-    FrameConstraint,
+    ConstraintSets,
     HorizontalDiscResidual,
     PoseResidual,
     TiltConeResidual,
@@ -226,15 +226,7 @@ class PouringConstraints:
                                                        c.position_tolerance_m)
         self.tsrs[3] = height_tsr(c.min_height_m)
         self.residuals[3] = TsrResidual(self.tsrs[3], tolerance=tol)
-        self._cache: dict[tuple[int, ...], ManifoldConstraint] = {}
-
-    def _ids(self, ids: Iterable[int]) -> tuple[int, ...]:
-        ids = tuple(sorted(set(int(i) for i in ids)))
-        unknown = [i for i in ids if i not in self.residuals]
-        if unknown:
-            raise ValueError(f"pouring domain has no constraint id(s) {unknown}; "
-                             f"known: {list(CONSTRAINT_IDS)}")
-        return ids
+        self.sets = ConstraintSets(kinematics, self.residuals, domain=DOMAIN_NAME)
 
     def constraint_for_set(self, ids: Iterable[int]) -> ManifoldConstraint:
         """The constraint that every id in ``ids`` holds (Unconstrained(7) for the empty set).
@@ -242,22 +234,14 @@ class PouringConstraints:
         One FK evaluation serves all members. The object is cached per set; it keeps a small
         pose cache, so use one PouringConstraints per thread.
         """
-        key = self._ids(ids)
-        if key not in self._cache:
-            if not key:
-                self._cache[key] = Unconstrained(self.nq)
-            else:
-                self._cache[key] = FrameConstraint(
-                    self.kinematics, self.kinematics.frame_E, [self.residuals[i] for i in key],
-                    name=self.label(key))
-        return self._cache[key]
+        return self.sets.constraint_for_set(ids)
 
     def satisfied(self, ids: Iterable[int], q: np.ndarray, *, scale: float = 1.0) -> bool:
         """True when every residual of the set is within scale * tolerance at q (7,) rad."""
-        return is_satisfied(self.constraint_for_set(ids), q, scale=scale)
+        return self.sets.satisfied(ids, q, scale=scale)
 
     def label(self, ids: Iterable[int]) -> str:
-        return "(" + ",".join(str(i) for i in self._ids(ids)) + ")"
+        return self.sets.label(ids)
 
     # --------------------------------------------------------------------- diagnostics
     def tilt_rad(self, q: np.ndarray) -> float:

@@ -1,0 +1,179 @@
+"""An SMPP for robots of one Drake plant whose constraints depend on the constraint set alone.
+
+:class:`RobotSetProblem` is what a new robot task needs to run IPD-Relaxation: a scene file, the
+robot's model instances, its planning coordinates, the constraint sets (residuals of frame poses,
+:class:`~ipd_drake.manifolds.pose.ConstraintSets`) and a start. It builds
+
+* the collision checker over the robot's model instances (with the held objects listed there),
+* the kinematics of the planning coordinates,
+* the planner's callables per constraint (:func:`~ipd_drake.robots.primitives.make_primitives`),
+* Omega Optimization over the same plant
+  (:class:`~ipd_drake.omega.robot.RobotOmegaOptimizer`),
+
+and implements :class:`~ipd_drake.sequencing.problem.SetProblem` with them. Its configurations
+are the joint positions themselves (the keyframe features; KDE bandwidths in rad or m). The goal
+is not part of the problem (it is an argument of the planner); :meth:`goal_from_demonstrations`
+makes a demonstrated final pose valid.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ipd_drake.manifolds.constraints import ManifoldConstraint, Unconstrained
+from ipd_drake.omega.points import IntersectionMethod, IntersectionPoint, OmegaOptions
+from ipd_drake.omega.robot import DEFAULT_COLLISION_BOUND_M, RobotOmegaOptimizer
+from ipd_drake.robots.primitives import PlannerPrimitives, make_primitives
+from ipd_drake.robots.scenes import build_robot_diagram, make_collision_checker
+from ipd_drake.sequencing.problem import SetProblem
+
+_logger = logging.getLogger(__name__)
+
+
+class RobotSetProblem(SetProblem):
+    """Robots of one plant on constraint sets; see the module docstring.
+
+    Attributes:
+        checker: the SceneGraphCollisionChecker (robot = ``robot_instances``).
+        kinematics: the planning coordinates' kinematics (on the checker's plant).
+        constraints: what ``constraints(kinematics)`` returned (``constraint_for_set(ids)``).
+        planning_constraints: the same for planning segments (narrowed bands, say).
+        omega: the Omega optimizer of the scene.
+        lower, upper: (nq,) position limits; start: (nq,) the start.
+    """
+
+    def __init__(self, *, scene: str | None = None, scene_text: str | None = None,
+                 robot_instances: Sequence[str],
+                 kinematics: Callable[[object], object],
+                 constraints: Callable[[object], object],
+                 start: np.ndarray,
+                 planning_constraints: Callable[[object], object] | None = None,
+                 step_size: float = 0.35, edge_step_size: float = 0.05,
+                 omega_collision_bound_m: float | None = DEFAULT_COLLISION_BOUND_M,
+                 omega_formulation: str = "hard"):
+        """Builds the checker, kinematics, constraints, primitives and Omega optimizer.
+
+        Args:
+            scene, scene_text: the scene's model directives (a ``.dmd.yaml`` URL or path, or
+                the YAML text); every body but the robot must be welded.
+            robot_instances: the model instances that move (robots and held objects).
+            kinematics: plant -> the planning coordinates' kinematics (e.g.
+                ``ipd_drake.robots.sawyer.SawyerKinematics``).
+            constraints: kinematics -> an object with ``constraint_for_set(ids)`` (e.g. a
+                :class:`~ipd_drake.manifolds.pose.ConstraintSets`).
+            start: (nq,) the start configuration.
+            planning_constraints: like ``constraints``, for the segments' planning; the same
+                when None.
+            step_size: the planner's extension step (metric units, rad / m).
+            edge_step_size: the checker's edge resolution (metric units).
+            omega_collision_bound_m: minimum signed distance in the Omega program (m).
+            omega_formulation: "hard" or "groove" (see :mod:`ipd_drake.omega.robot`).
+        """
+        self.scene, self.scene_text = scene, scene_text
+        robot = build_robot_diagram(scene=scene, scene_text=scene_text)
+        self.checker = make_collision_checker(robot, model_instance_names=robot_instances,
+                                              edge_step_size=edge_step_size)
+        self.kinematics = kinematics(self.checker.plant())
+        self.constraints = constraints(self.kinematics)
+        self.planning_constraints = (self.constraints if planning_constraints is None
+                                     else planning_constraints(self.kinematics))
+        self.omega = RobotOmegaOptimizer(
+            kinematics=self.kinematics, constraint_for_set=self.constraints.constraint_for_set,
+            scene=scene, scene_text=scene_text, checker=self.checker,
+            collision_bound_m=omega_collision_bound_m, formulation=omega_formulation)
+        self.nq = int(self.kinematics.num_joints)
+        self.lower = np.array(self.kinematics.lower, dtype=float)
+        self.upper = np.array(self.kinematics.upper, dtype=float)
+        self.start = self.kinematics.validate(start).copy()
+        self.step_size = float(step_size)
+        self._free = self._make_primitives(Unconstrained(self.nq))
+        self._primitives: dict[int, PlannerPrimitives] = {}
+
+    def _make_primitives(self, constraint: ManifoldConstraint) -> PlannerPrimitives:
+        return make_primitives(self.checker, self.kinematics, constraint,
+                               step_size=self.step_size)
+
+    def primitives_for(self, constraint: ManifoldConstraint) -> PlannerPrimitives:
+        """The planner's callables on ``constraint`` (cached per constraint object)."""
+        key = id(constraint)
+        if key not in self._primitives:
+            self._primitives[key] = self._make_primitives(constraint)
+        return self._primitives[key]
+
+    # ------------------------------------------------------------------ SetProblem
+    def constraint_for_set(self, ids: Sequence[int]) -> ManifoldConstraint:
+        return self.constraints.constraint_for_set(tuple(ids))
+
+    def planning_constraint_for_set(self, ids: Sequence[int]) -> ManifoldConstraint:
+        return self.planning_constraints.constraint_for_set(tuple(ids))
+
+    def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.lower, self.upper)
+
+    def distance(self, q: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        return self._free.distance_fn(q, Q)
+
+    def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:
+        return self._free.steer_fn(q_from, q_to, step)
+
+    def project(self, q: np.ndarray, constraint: ManifoldConstraint) -> np.ndarray | None:
+        if constraint.codim == 0:
+            return q
+        return self.primitives_for(constraint).project_fn(q)
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        return self._free.is_valid_fn(q)
+
+    def is_edge_valid(self, q1: np.ndarray, q2: np.ndarray) -> bool:
+        return self._free.is_edge_valid_fn(q1, q2)
+
+    def intersection_point(self, ids: Sequence[int], candidate: np.ndarray, *,
+                           method: IntersectionMethod | str,
+                           options: OmegaOptions) -> IntersectionPoint:
+        return self.omega.intersection_point(ids, candidate, method=method, options=options)
+
+    # ------------------------------------------------------------------ feature map
+    def to_features(self, Q: np.ndarray) -> np.ndarray:
+        """Keyframe features are the joint positions themselves (KDE bandwidth in rad / m)."""
+        return np.asarray(Q, dtype=float)
+
+    def from_features(self, F: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(F, dtype=float), self.lower, self.upper)
+
+    # ------------------------------------------------------------------ goal
+    def goal_from_demonstrations(self, final_configurations: np.ndarray,
+                                 final_set: Sequence[int]) -> np.ndarray:
+        """The demonstrated final pose, made valid on the final constraint set.
+
+        Candidates are the mean final configuration, then each final configuration; each is
+        projected onto the final set and, when that is not collision-free (a demonstrator's
+        pose may touch the scene in our model), refined by the Omega program (nearest valid
+        point on the set, with the minimum-distance constraint). The first valid one is the
+        goal.
+
+        Raises:
+            ValueError: wrong shape, not finite, or no candidate can be made valid.
+        """
+        finals = np.atleast_2d(np.asarray(final_configurations, dtype=float))
+        if finals.shape[1] != self.nq or not np.isfinite(finals).all():
+            raise ValueError(f"final configurations must be finite (N, {self.nq}) joint "
+                             f"positions; got shape {finals.shape}")
+        final_set = tuple(final_set)
+        constraint = self.constraint_for_set(final_set)
+        for candidate in [finals.mean(axis=0), *finals]:
+            q = np.clip(candidate, self.lower, self.upper)
+            projected = self.project(q, constraint) if constraint.codim else q
+            if projected is not None and self.is_valid(projected):
+                return projected
+            if constraint.codim:
+                point = self.omega.intersection_point(final_set, q, method="OO",
+                                                      options=OmegaOptions())
+                if point.success and self.is_valid(point.q):
+                    _logger.info(f"goal: the demonstrated final pose collides; using the "
+                                 f"nearest valid point on {final_set}")
+                    return point.q
+        raise ValueError(f"none of the demonstrations' final configurations can be made "
+                         f"valid on the final constraint set {final_set}")
