@@ -47,3 +47,19 @@ def test_domain2_planar_notebook_runs(monkeypatch):
 @pytest.mark.notebook
 def test_domain1_biased_sampling_notebook_runs(monkeypatch):
     assert "speed-up vs 0 % bias" in _run_notebook("domain1_biased_sampling.ipynb", monkeypatch)
+
+
+@pytest.mark.notebook
+def test_your_own_task_notebook_runs(monkeypatch):
+    outputs = _run_notebook("your_own_task.ipynb", monkeypatch)
+    assert "OO: success True" in outputs
+    assert "intersection points on their sets: True" in outputs
+
+
+def test_your_own_task_is_short():
+    """The public API keeps a new task's code short: under 100 lines, imports included."""
+    nb = json.loads((REPO / "notebooks" / "your_own_task.ipynb").read_text())
+    lines = [line for cell in nb["cells"] if cell["cell_type"] == "code"
+             for line in "".join(cell["source"]).splitlines()]
+    code = [line for line in lines if line.strip() and not line.strip().startswith("#")]
+    assert len(code) < 100, len(code)

@@ -4,11 +4,11 @@ The paper's tables come from thousands of trials. This module runs them so that 
 leave a batch on a laptop or send it to a cluster and trust the outcome:
 
 * **Trial store.** Every trial has a key (a frozen dataclass such as
-  :class:`ipd_drake.evaluation.trials.TrialKey`) from which the domain derives its seed, so a result does
-  not depend on scheduling. :class:`TrialStore` keeps one row per finished trial in an embedded
-  SQLite database (``trials.db`` in the output folder; WAL journal, ``synchronous=FULL``, one
-  transaction per row). A killed run loses no finished trial and never leaves a half-written row;
-  a resumed run skips the finished ones. ``trials.csv`` is exported from the store, rows in the
+  :class:`ipd_drake.evaluation.trials.TrialKey`) from which the domain derives its seed, so a
+  result does not depend on scheduling. :class:`TrialStore` keeps one row per finished trial in an
+  embedded SQLite database (``trials.db`` in the output folder; WAL journal, ``synchronous=FULL``,
+  one transaction per row). A killed run loses no finished trial and never leaves a half-written
+  row; a resumed run skips the finished ones. ``trials.csv`` is exported from the store, rows in the
   plan's order (not in the order trials finished).
 * **Executors.** :class:`LocalExecutor` runs K worker processes (``spawn`` start method);
   :class:`DaskExecutor` sends trials to a ``distributed`` scheduler; :class:`InProcessExecutor`

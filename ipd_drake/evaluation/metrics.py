@@ -132,7 +132,8 @@ def a2f(path, constraints: ManifoldConstraint | Sequence[ManifoldConstraint], *,
 
     Args:
         path: (N, nq) configurations.
-        constraints: One :class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` for every point;
+        constraints: One :class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` for every
+        point;
             or, with ``segment_index``, one per segment; or a single constraint for all points.
             Use :class:`~ipd_drake.manifolds.constraints.Unconstrained` (always satisfied) for free
             segments.

@@ -3,7 +3,8 @@
 ``ipd-drake report DIR`` reads the trials of an output folder (``trials.db`` when present, so a
 running or interrupted batch can be reported, else ``trials.csv``) and writes, per domain:
 
-* ``summary.csv``: one row per condition, :func:`ipd_drake.evaluation.metrics.summarize`'s statistics plus
+* ``summary.csv``: one row per condition, :func:`ipd_drake.evaluation.metrics.summarize`'s
+statistics plus
   the 95 % Wilson interval of the success rate (``success_ci_low``, ``success_ci_high``), the
   paper-convention path length where the rows have it, and counts by outcome;
 * ``summary.md``: our table in the paper's layout, then -- where the domain has published

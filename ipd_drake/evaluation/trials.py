@@ -9,9 +9,9 @@ record the batch store keeps, ``trials.csv`` holds and the report reads.
 :func:`batch_fingerprint` is the one description of everything that changes a batch's results
 (the demonstrations' times, configurations and labels, every option, the seed, the code
 version); a resume whose fingerprint differs is refused with the differences spelled out
-(:func:`ipd_drake.evaluation.batch.fingerprint_differences`). :class:`IpdRelaxationTask` is the batch engine's task for any
-domain: a domain subclass says how to set up its problems and models and how to turn a plan
-into a row.
+(:func:`ipd_drake.evaluation.batch.fingerprint_differences`). :class:`IpdRelaxationTask` is the
+batch engine's task for any domain: a domain subclass says how to set up its problems and models
+and how to turn a plan into a row.
 """
 
 from __future__ import annotations
@@ -28,9 +28,6 @@ import numpy as np
 import ipd_drake
 from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.sequencing.ipd_relaxation import SequencingOptions
-
-#: Obstacle condition labels of a trial ("no" where a domain has no optional obstacle).
-OBSTACLE_LABELS = ("yes", "no")
 
 
 @dataclasses.dataclass(frozen=True)

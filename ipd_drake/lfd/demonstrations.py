@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import gzip
 import json
-import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -282,8 +281,3 @@ def save_demonstration(demo: Demonstration, path: str | os.PathLike) -> Path:
 def load_demonstration(path: str | os.PathLike) -> Demonstration:
     """Reads one demonstration in our own format (.json or .json.gz)."""
     return demonstration_from_dict(read_json(path), file=path)
-
-
-def is_finite_number(value: Any) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value))

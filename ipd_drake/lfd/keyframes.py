@@ -39,11 +39,11 @@ Fitting (:func:`fit_keyframe_model`) is deterministic:
 5. **Segments.** Each supporting demonstration's matched run is resampled to at most
    ``segment_resample_points`` ticks evenly spaced in time (the nearest recorded ticks, no
    interpolation, so every sample is a demonstrated configuration). The reference is the DTW
-   medoid of these portions (feature space, Euclidean point distance, :func:`ipd_drake.lfd.dtw.dtw`);
-   every portion is DTW-aligned to it, and intermediate keyframe ``j`` gathers, per
-   demonstration, the point aligned to reference index ``round((j + 1) (L - 1) / (K + 1))``
-   (the middle one when several are). The segment distribution is a KDE over all resampled
-   points of the segment.
+   medoid of these portions (feature space, Euclidean point distance,
+   :func:`ipd_drake.lfd.dtw.dtw`); every portion is DTW-aligned to it, and intermediate keyframe
+   ``j`` gathers, per demonstration, the point aligned to reference index ``round((j + 1) (L - 1) /
+   (K + 1))`` (the middle one when several are). The segment distribution is a KDE over all
+   resampled points of the segment.
 
 Every KDE is a gaussian :class:`sklearn.neighbors.KernelDensity` in the feature map's normalised
 units (``bandwidth`` in those units) and is used for :meth:`log_density`. Sampling draws the
@@ -102,15 +102,15 @@ class KeyframeModelOptions:
     # used 0.15 for every distribution (appendix A).
     bandwidth: float = 0.15
     # Runs of one constraint set shorter than this (ticks) are annotation blips and are merged
-    # into a neighbouring run before the sequence is read. 5 ticks is ~50 ms of the planar demos
-    # (~65 Hz after duplicate timestamps are dropped) and 0.25 s of the pouring demos (20 Hz),
+    # into a neighbouring run before the sequence is read. 5 ticks is about 1/13 s of the planar
+    # demos (~65 Hz after duplicate timestamps are dropped) and 0.25 s of the pouring demos (20 Hz),
     # below every genuine run in the published data.
     min_run_ticks: int = 5
     # Ticks taken on each side of a constraint-set change for a transition keyframe: the last
     # ones of the earlier run and the first ones of the later run (ticks; >= 1).
     transition_window_ticks: int = 2
     # Each demonstration's portion of a segment is resampled to at most this many ticks, evenly
-    # spaced in time, before DTW (points; keeps DTW cheap: ~1.3 ms per 40 x 40 alignment).
+    # spaced in time, before DTW (points; keeps the pairwise alignments cheap).
     segment_resample_points: int = 40
     # Intermediate keyframes per segment, at evenly spaced interior phases of the reference
     # portion (count; 0 disables them).

@@ -144,10 +144,10 @@ class BiasedSampler:
     paper's Fig. 6 sweeps it; the paper's planners used 0.9 in Domain III).
 
     Attributes:
-        kde: the demonstration distribution (e.g. a :class:`~ipd_drake.lfd.keyframes.ConfigurationKde`).
-        uniform: the uniform sampler; its box also bounds the KDE draws.
-        bias_fraction: probability that a draw comes from the KDE, in [0, 1].
-        max_rejection_rounds: redraw rounds for KDE draws outside the box before clipping.
+        kde: the demonstration distribution (e.g. a
+        :class:`~ipd_drake.lfd.keyframes.ConfigurationKde`). uniform: the uniform sampler; its box
+        also bounds the KDE draws. bias_fraction: probability that a draw comes from the KDE, in
+        [0, 1]. max_rejection_rounds: redraw rounds for KDE draws outside the box before clipping.
         num_rejected: KDE draws rejected (outside the box) so far.
         num_clipped: KDE draws clipped onto the box after the last rejection round, so far.
     """

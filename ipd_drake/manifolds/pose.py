@@ -382,8 +382,8 @@ def project_to_tsr(q0: np.ndarray, constraint, kinematics, *,
                    options: ProjectionOptions | None = None) -> ProjectionResult:
     """Projects q0 onto a constraint by damped least squares inside the joint limits.
 
-    A thin wrapper of :func:`ipd_drake.manifolds.constraints.project` with the kinematics' joint limits
-    as the box; q0 is clipped into the limits first.
+    A thin wrapper of :func:`ipd_drake.manifolds.constraints.project` with the kinematics' joint
+    limits as the box; q0 is clipped into the limits first.
 
     Args:
         q0: (nq,) start configuration.

@@ -244,7 +244,7 @@ class Tsr:
     def evaluate_matrix(self, X_WE_matrix: np.ndarray) -> TsrEvaluation:
         """Displacement and its intermediates from the (4, 4) homogeneous matrix of X_WE.
 
-        The lean core of :meth:`displacement` (a few microseconds, no RigidTransform built);
+        The lean core of :meth:`displacement` (no RigidTransform built);
         ``X_WE_matrix`` is e.g. ``X_WE.GetAsMatrix4()``.
         """
         H = self._H_TW @ X_WE_matrix

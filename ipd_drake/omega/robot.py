@@ -262,7 +262,7 @@ class RobotOmegaOptimizer:
     """Omega Optimization (OO), its CO control and the KF baseline for robots of one plant.
 
     See the module docstring for the programs. Build once per scene and constraint model, then
-    call :meth:`intersection_point` per candidate (a few milliseconds with NLopt).
+    call :meth:`intersection_point` per candidate.
 
     Attributes:
         kinematics: the planning coordinates and their limits (the constraints' kinematics).

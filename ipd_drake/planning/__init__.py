@@ -6,6 +6,6 @@
 * :mod:`ipd_drake.planning.smoothing`: constraint-preserving shortcut smoothing over the same
   callables, reusing ``constrained_extend``.
 
-Import the submodules directly; ``ipd_drake.robots.primitives`` builds the callables from a Drake scene
-and a constraint.
+Import the submodules directly; ``ipd_drake.robots.primitives`` builds the callables from a Drake
+scene and a constraint.
 """

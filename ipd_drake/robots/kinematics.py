@@ -144,7 +144,7 @@ class FrameKinematics:
             raise ValueError(f"q must be {self._nq} numbers: {e}") from None
         if q.shape != (self._nq,):
             raise ValueError(f"q must have shape ({self._nq},), got {q.shape}")
-        # sum(q) is NaN/inf when an entry is (a dot product: 0.4 us, vs 0.9 us for
+        # sum(q) is NaN/inf when an entry is (a dot product is cheaper than
         # isfinite().all()); confirm element-wise only then, so that a sum overflowing near
         # 1e308 does not reject finite values.
         if not math.isfinite(q.dot(self._ones)) and not np.isfinite(q).all():

@@ -9,8 +9,9 @@ base frame B there. A scene with two Sawyers names them differently (``sawyer_1`
 ``sawyer_2``): their joint names repeat, so every lookup goes through the model instance.
 
 :class:`SawyerKinematics` is :class:`~ipd_drake.robots.kinematics.FrameKinematics` over one
-Sawyer's seven joints, with the end-effector shortcuts (X_WE(q) and the spatial Jacobian of E in
-a few microseconds). :data:`PLANNER_DEFAULTS` are the arm's CBiRRT2 settings (the paper's).
+Sawyer's seven joints, with the end-effector shortcuts (X_WE(q), and the spatial Jacobian of E
+from the same position update). :func:`planner_defaults` are the arm's CBiRRT2 settings (the
+paper's).
 """
 
 from __future__ import annotations

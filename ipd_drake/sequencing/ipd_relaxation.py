@@ -15,7 +15,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import time
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -236,8 +235,3 @@ def plan_ipd_relaxation(problem: SmppProblem, model: KeyframeModel, goal: np.nda
         labels.append(np.full(len(piece), seg.index, dtype=int))
     return SequencePlan(True, np.vstack(parts), np.concatenate(labels), sequence, points,
                         planned, time.perf_counter() - t0)
-
-
-def segment_constraints(problem: SmppProblem, sequence: Sequence[tuple[int, ...]]) -> list:
-    """The constraint of every segment of a plan through ``sequence`` (for metrics)."""
-    return [problem.segment(sequence, i).constraint for i in range(len(sequence))]

@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.evaluation.metrics on hand-made inputs, and against the authors' published trials."""
+"""Tests for ipd_drake.evaluation.metrics on hand-made inputs, and against the authors' published
+trials."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ from testing_paths import SHARED_DATA
 
 import ipd_drake.evaluation.metrics as mut
 from ipd_drake.domains.planar import metrics as planar_metrics
+from ipd_drake.domains.planar.metrics import path_length_paper_planar as paper_length
+from ipd_drake.domains.planar.metrics import planar_world_to_paper as to_paper
 from ipd_drake.domains.planar.world import PlanarDomain, SegmentConstraint, screen_to_world
 from ipd_drake.evaluation.trials import TrialRow
 from ipd_drake.manifolds.constraints import Unconstrained
@@ -50,10 +53,10 @@ def test_planar_world_to_paper_flips_y_and_stores_degrees_in_0_360():
     np.testing.assert_allclose(paper, [[100, 500, 0], [405, 105, 270], [10, 999, 180]])
     np.testing.assert_allclose(screen_to_world(paper), world)
     # The paper convention applied to a world path (a half turn in place adds 180).
-    assert planar_metrics.path_length_paper_planar(planar_metrics.planar_world_to_paper(world[[0, 0]] + [0, 0, np.pi])) \
+    assert paper_length(to_paper(world[[0, 0]] + [0, 0, np.pi])) \
         == 0.0
     turn = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, np.pi / 2]])
-    assert planar_metrics.path_length_paper_planar(planar_metrics.planar_world_to_paper(turn)) == pytest.approx(90.0)
+    assert paper_length(to_paper(turn)) == pytest.approx(90.0)
 
 
 # ----------------------------------------------------------------------------- A2S
@@ -298,7 +301,8 @@ def test_reproduces_published_a2s_and_path_length():
         rows = np.asarray(t["trajectory"], dtype=float)
         worst_a2s = max(worst_a2s, abs(mut.a2s(rows, gold) / t["a2s_distance"] - 1))
         worst_length = max(worst_length,
-                           abs(planar_metrics.path_length_paper_planar(rows) / t["path_length"] - 1))
+                           abs(planar_metrics.path_length_paper_planar(rows) / t["path_length"] -
+                           1))
     assert worst_a2s < 1e-9
     assert worst_length < 1e-9
     # In our world frame the same numbers come out (flipping y keeps the L1 distances).

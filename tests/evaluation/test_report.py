@@ -1,4 +1,5 @@
-"""Tests of ipd_drake.evaluation.report: Wilson intervals, the tables beside the paper's, the PNGs."""
+"""Tests of ipd_drake.evaluation.report: Wilson intervals, the tables beside the paper's, the
+PNGs."""
 
 from __future__ import annotations
 

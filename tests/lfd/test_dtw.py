@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.lfd.dtw: exact DTW against brute force, FastDTW against the package's values."""
+"""Tests for ipd_drake.lfd.dtw: exact DTW against brute force, FastDTW against the package's
+values."""
 
 from __future__ import annotations
 

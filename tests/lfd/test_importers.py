@@ -15,6 +15,7 @@ import ipd_drake.lfd.importers as mut
 import ipd_drake.lfd.importers.planar as planar
 from ipd_drake.lfd.demonstrations import Demonstration, DemonstrationFormatError, save_demonstration
 
+PLANAR = "cairo_2d_sim"  # the published planar format
 PLANAR_DATA = SHARED_DATA / "domain2_planar"
 needs_shared_data = pytest.mark.skipif(
     not PLANAR_DATA.is_dir(), reason=f"shared demonstration data not found at {PLANAR_DATA}")
@@ -178,12 +179,12 @@ def test_too_few_rows(tmp_path, records, match):
 def test_not_a_list_and_bad_json(tmp_path):
     path = _write(tmp_path / "obj.json", {"robot": []})
     with pytest.raises(DemonstrationFormatError, match="expected a JSON array") as info:
-        mut.load_demonstrations(path, domain="planar", published_format="cairo_2d_sim")
+        mut.load_demonstrations(path, domain="planar", published_format=PLANAR)
     assert str(path) in str(info.value)
     path = tmp_path / "broken.json"
     path.write_text('[{"robot": {"time": 1.0,')
     with pytest.raises(DemonstrationFormatError, match="invalid JSON at line 1") as info:
-        mut.load_demonstrations(path, domain="planar", published_format="cairo_2d_sim")
+        mut.load_demonstrations(path, domain="planar", published_format=PLANAR)
     assert str(path) in str(info.value)
 
 
@@ -197,18 +198,20 @@ def _own_format_file(tmp_path, name="converted.json", **changes):
 
 def test_own_format_is_detected_by_schema(tmp_path):
     path, demo = _own_format_file(tmp_path, "converted.json.gz", participant="")
-    (loaded,) = mut.load_demonstrations(path, domain="planar", published_format="cairo_2d_sim")
+    (loaded,) = mut.load_demonstrations(path, domain="planar", published_format=PLANAR)
     np.testing.assert_array_equal(loaded.configurations, demo.configurations)
     assert loaded.metadata["dropped_duplicate_rows"] == 2
     assert loaded.source_file == demo.source_file  # provenance kept
     assert loaded.participant == tmp_path.name  # empty stored participant -> folder name
-    (again,) = mut.load_demonstrations(path, domain="planar", published_format="cairo_2d_sim", participant="9")
+    (again,) = mut.load_demonstrations(path, domain="planar", published_format=PLANAR,
+                                       participant="9")
     assert again.participant == "9"
 
 
 def test_own_format_stored_participant_wins_over_folder(tmp_path):
     path, _ = _own_format_file(tmp_path, participant="stored")
-    assert mut.load_demonstration_file(path, domain="planar", published_format="cairo_2d_sim").participant == "stored"
+    loaded = mut.load_demonstration_file(path, domain="planar", published_format=PLANAR)
+    assert loaded.participant == "stored"
 
 
 def test_own_format_domain_mismatch(tmp_path):
@@ -260,7 +263,7 @@ def test_folder_of_files_sorted(tmp_path):
     _write(folder / "a_demo.json.gz", _records())
     _write(folder / ".tmp-c_demo.json", "half written")  # hidden: ignored
     (folder / "notes.txt").write_text("ignored")
-    demos = mut.load_demonstrations(folder, domain="planar", published_format="cairo_2d_sim")
+    demos = mut.load_demonstrations(folder, domain="planar", published_format=PLANAR)
     assert [Path(d.source_file).name for d in demos] == ["a_demo.json.gz", "b_demo.json"]
     assert {d.participant for d in demos} == {"3"}
 
@@ -273,7 +276,7 @@ def test_folder_of_participant_folders(tmp_path):
     groups = mut.discover_participants(tmp_path)
     assert list(groups) == ["1", "2", "10"]
     assert groups["10"] == [tmp_path / "participant_10" / "x_demo.json"]
-    demos = mut.load_demonstrations(tmp_path, domain="planar", published_format="cairo_2d_sim")
+    demos = mut.load_demonstrations(tmp_path, domain="planar", published_format=PLANAR)
     assert [d.participant for d in demos] == ["1", "2", "10"]
 
 
@@ -282,8 +285,8 @@ def test_folder_of_unmarked_subfolders(tmp_path):
     _write(tmp_path / "alice" / "y.json.gz", _records())
     (tmp_path / "empty").mkdir()
     assert list(mut.discover_participants(tmp_path)) == ["alice", "bob"]
-    assert [d.participant for d in mut.load_demonstrations(tmp_path, domain="planar", published_format="cairo_2d_sim")] == [
-        "alice", "bob"]
+    demos = mut.load_demonstrations(tmp_path, domain="planar", published_format=PLANAR)
+    assert [d.participant for d in demos] == ["alice", "bob"]
 
 
 def test_discover_file_and_missing(tmp_path):
@@ -293,7 +296,7 @@ def test_discover_file_and_missing(tmp_path):
         mut.discover_participants(tmp_path / "nope")
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="no demonstration files"):
-        mut.load_demonstrations(tmp_path / "empty", domain="planar", published_format="cairo_2d_sim")
+        mut.load_demonstrations(tmp_path / "empty", domain="planar", published_format=PLANAR)
 
 
 def test_folder_load_is_all_or_nothing(tmp_path):
@@ -302,7 +305,7 @@ def test_folder_load_is_all_or_nothing(tmp_path):
     bad_records[4]["applied_constraints"]["c2"] = "true"
     bad = _write(tmp_path / "participant_2" / "b_demo.json", bad_records)
     with pytest.raises(DemonstrationFormatError) as info:
-        mut.load_demonstrations(tmp_path, domain="planar", published_format="cairo_2d_sim")
+        mut.load_demonstrations(tmp_path, domain="planar", published_format=PLANAR)
     _assert_names(info.value, bad, 4, "applied_constraints.c2")
     assert str(good) not in str(info.value)
 
@@ -311,7 +314,8 @@ def test_folder_load_is_all_or_nothing(tmp_path):
 @pytest.mark.shared_data
 @needs_shared_data
 def test_published_planar_demonstrations():
-    demos = mut.load_demonstrations(PLANAR_DATA / "participant_1", domain="planar", published_format="cairo_2d_sim")
+    demos = mut.load_demonstrations(PLANAR_DATA / "participant_1", domain="planar",
+                                    published_format=PLANAR)
     assert len(demos) >= 1
     for demo in demos:
         assert demo.participant == "1"

@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.lfd.samplers: uniform and biased samplers, explicit generators, joint limits."""
+"""Tests for ipd_drake.lfd.samplers: uniform and biased samplers, explicit generators, joint
+limits."""
 
 from __future__ import annotations
 

@@ -211,7 +211,8 @@ def test_extra_plant_positions_are_mapped(kinematics, constraint):
               cup:
                 translation: [2.0, 2.0, 0.5]
         """)
-    text = sawyer.SAWYER_ALONE_DIRECTIVES + TABLE_DIRECTIVES + spare + held_objects.held_cup_directives()
+    text = (sawyer.SAWYER_ALONE_DIRECTIVES + TABLE_DIRECTIVES + spare
+            + held_objects.held_cup_directives())
     big = scenes.make_collision_checker(scenes.build_robot_diagram(scene_text=text),
                                         model_instance_names=ROBOT)
     assert big.plant().num_positions() == 14
@@ -253,7 +254,8 @@ def test_project_fn(prims, checker, constraint, kinematics):
     assert np.linalg.norm(q_p - q) <= prims.projection_options.max_travel
     assert prims.projection_options.max_travel == pytest.approx(0.4)  # 2 * step_size
     # Already on the manifold: returned (essentially) unchanged.
-    np.testing.assert_allclose(prims.project_fn(wall_scene.WALL_START_Q), wall_scene.WALL_START_Q, atol=1e-9)
+    np.testing.assert_allclose(prims.project_fn(wall_scene.WALL_START_Q), wall_scene.WALL_START_Q,
+                               atol=1e-9)
     # A projection that would travel farther than allowed fails (None), no exception.
     strict = mut.make_primitives(checker, kinematics, constraint,
                                      step_size=0.2, max_projection_travel=1e-3)
@@ -327,7 +329,8 @@ def test_cbirrt_solves_the_wall_problem(wall):
     assert result.num_iterations > 0  # the direct attempt is blocked by the wall
     assert_valid_constrained_path(result.path, start, goal, prims, constraint, step_size=0.2)
     # The cup went over the wall (top at z = 0.015) or around its near end (x = 0.45).
-    cups = np.array([(kinematics.X_WE(q) @ held_objects.CUP_IN_HAND).translation() for q in result.path])
+    cups = np.array([(kinematics.X_WE(q) @ held_objects.CUP_IN_HAND).translation()
+                     for q in result.path])
     crossing = cups[np.argmax(cups[:, 1] > 0)]
     assert crossing[2] - held_objects.CUP_HEIGHT / 2 > 0.015 or crossing[0] < 0.45
 

@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.robots.sawyer and ipd_drake.resources (the Sawyer model and its kinematics)."""
+"""Tests for ipd_drake.robots.sawyer and ipd_drake.resources (the Sawyer model and its
+kinematics)."""
 
 import re
 import socket
@@ -252,8 +253,9 @@ def test_checker_detects_self_collision(self_checker):
 
 
 def test_tabletop_start_is_collision_free(self_checker):
-    checker = scenes.make_collision_checker(scenes.build_robot_diagram(scene=mut.TABLETOP_SCENE_URL),
-                                            model_instance_names=("sawyer",), edge_step_size=0.05)
+    checker = scenes.make_collision_checker(
+        scenes.build_robot_diagram(scene=mut.TABLETOP_SCENE_URL), model_instance_names=("sawyer",),
+        edge_step_size=0.05)
     assert checker.CheckConfigCollisionFree(POURING_START_Q)
     # Reaching down through the table top (surface z = -0.285) collides with the table only.
     down = np.array([0.0, 0.9, 0.0, 0.0, 0.0, 0.0, 0.0])

@@ -247,7 +247,8 @@ def load_domain1_demonstrations(task: str, path: str | os.PathLike | None = None
     """Demonstrations of ``task``: from ``path`` (a file or folder), else synthetic.
 
     The synthetic default is
-    :func:`ipd_drake.domains.biased_sampling.synthetic.generate_sawyer_pose_demonstrations` with ``seed``.
+    :func:`ipd_drake.domains.biased_sampling.synthetic.generate_sawyer_pose_demonstrations` with
+    ``seed``.
     """
     task = normalize_task(task)
     if path is not None and str(path) != "":
@@ -497,9 +498,6 @@ def load_published_results(path: str | os.PathLike) -> pd.DataFrame:
 
 
 # --------------------------------------------------------------------------- output
-def write_table_atomically(table: pd.DataFrame, path: str | os.PathLike) -> Path:
-    """Writes a CSV through a temporary file in the same folder and a rename."""
-    return atomic.write_csv(table, path)
 
 
 def format_table(table: pd.DataFrame) -> str:

@@ -11,9 +11,9 @@ annotations (the published Domain I files have none either).
 How a demonstration is made (all in joint space, rad):
 
 1. **Start posture.** The Sawyer's neutral posture plus gaussian noise (``start_spread_rad``),
-   projected onto the task's TSR (:func:`ipd_drake.domains.biased_sampling.scene.task_tsr`) to 1e-4; retried
-   until the projection converges inside the joint limits and, with ``avoid_collisions``,
-   collision-free (self-collision and the ground).
+   projected onto the task's TSR (:func:`ipd_drake.domains.biased_sampling.scene.task_tsr`) to
+   1e-4; retried until the projection converges inside the joint limits and, with
+   ``avoid_collisions``, collision-free (self-collision and the ground).
 2. **Clean path on the manifold.** A person moves the arm smoothly and keeps the constraint: the
    joint velocity direction is an Ornstein-Uhlenbeck process (correlation time
    ``direction_correlation_s``), scaled to ``speed_rad_s``, with a weak pull back toward the start
@@ -79,7 +79,7 @@ class SawyerPoseDemonstratorOptions:
     tremor_rad: float = 0.02
     tremor_correlation_s: float = 0.5
     # Keep the clean path free of self-collision and ground contact (needs a collision checker,
-    # built once per call, ~0.2 s).
+    # built once per call).
     avoid_collisions: bool = True
     # Start postures tried before giving up.
     max_start_attempts: int = 200
@@ -216,10 +216,10 @@ def generate_sawyer_pose_demonstrations(task: str, *, rng: np.random.Generator,
     """Synthetic human-like demonstrations of a Domain I task.
 
     Args:
-        task: "orientation" or "glue" (see :func:`ipd_drake.domains.biased_sampling.scene.task_tsr`).
-        rng: the only source of randomness (one child seed per demonstration, drawn up front).
-        num_demos: how many (default ``options.num_demos``).
-        options: demonstrator options (defaults when None).
+        task: "orientation" or "glue" (see
+        :func:`ipd_drake.domains.biased_sampling.scene.task_tsr`). rng: the only source of
+        randomness (one child seed per demonstration, drawn up front). num_demos: how many (default
+        ``options.num_demos``). options: demonstrator options (defaults when None).
         kinematics: the Domain I kinematics (base at z = 0.9; built when None).
         participant: the ``participant`` of every demonstration.
 

@@ -2,8 +2,8 @@
 
 This is ipd_drake's built-in default data source for the planar domain: it produces
 :class:`~ipd_drake.lfd.demonstrations.Demonstration` objects in the world frame of
-:class:`~ipd_drake.domains.planar.world.PlanarDomain` (x px, y px up, theta rad), so the pipeline runs
-without the authors' published recordings.
+:class:`~ipd_drake.domains.planar.world.PlanarDomain` (x px, y px up, theta rad), so the pipeline
+runs without the authors' published recordings.
 
 The intended task, as the paper's participants demonstrated it (world frame, default geometry):
 start (100, 500) -> the red line c1 (x = 405) -> up along it to the **top** intersection with the

@@ -274,9 +274,6 @@ class PlanarDomain:
         del H
         return [PlanarIntersectionPiece(b, 2 in ids, lab or "all") for b, lab in boxes]
 
-    def constraint_label(self, ids: Sequence[int]) -> str:
-        return "(" + ",".join(str(i) for i in sorted(ids)) + ")"
-
     # ----------------------------------------------------------------- primitives
     def wrap(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
@@ -335,7 +332,3 @@ class PlanarDomain:
 
     def is_success(self, q_final: np.ndarray) -> bool:
         return bool(np.linalg.norm(q_final[:2] - self.goal[:2]) <= self.config.goal_tolerance_px)
-
-
-def empty_constraint() -> Unconstrained:
-    return Unconstrained(3)

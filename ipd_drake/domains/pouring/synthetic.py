@@ -3,16 +3,16 @@
 This is ipd_drake's built-in default data source for the pouring domain: it produces
 :class:`~ipd_drake.lfd.demonstrations.Demonstration` objects (seven joint angles right_j0..right_j6,
 rad, 20 Hz) in the pouring workcell (``models/scenes/pouring.dmd.yaml``), annotated with the
-constraint ids of :mod:`ipd_drake.domains.pouring.constraints` (1 upright, 2 centred over the receptacle,
-3 height z >= 0.15 m), so the pipeline runs without the authors' published recordings.
+constraint ids of :mod:`ipd_drake.domains.pouring.constraints` (1 upright, 2 centred over the
+receptacle, 3 height z >= 0.15 m), so the pipeline runs without the authors' published recordings.
 
 **The scripted pour.** The task is written in task space (right_hand's origin p_WE and the cup
 orientation) and turned into joints by inverse kinematics: every tick the target pose is a
-:class:`~ipd_drake.manifolds.tsr.Tsr` with zero bounds, and :func:`~ipd_drake.manifolds.pose.project_to_tsr`
-(damped least squares inside the joint limits) projects the previous tick's configuration onto
-it, so the joint path is continuous and starts exactly at
-:data:`~ipd_drake.robots.sawyer.POURING_START_Q`. Before each projection a small step within the null
-space of the hand's pose pulls the elbow toward participant 1's postures
+:class:`~ipd_drake.manifolds.tsr.Tsr` with zero bounds, and
+:func:`~ipd_drake.manifolds.pose.project_to_tsr` (damped least squares inside the joint limits)
+projects the previous tick's configuration onto it, so the joint path is continuous and starts
+exactly at :data:`~ipd_drake.robots.sawyer.POURING_START_Q`. Before each projection a small step
+within the null space of the hand's pose pulls the elbow toward participant 1's postures
 (:data:`REFERENCE_POSTURES`), so the arm stays in the recorded elbow branch and away from the
 wrist singularity. The route mirrors the nine recordings of participants
 1-3 (measured by FK; all values world frame, m):
@@ -312,7 +312,7 @@ class PouringDemonstratorOptions:
 class PouringDemonstrationSetup:
     """The kinematics and collision checker shared by the demonstrations of one call.
 
-    Build one to generate several batches without rebuilding the scene (~0.2 s).
+    Build one to generate several batches without rebuilding the scene.
 
     Attributes:
         kinematics: right_hand FK and Jacobian of the pouring scene's plant.

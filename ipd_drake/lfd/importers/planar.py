@@ -42,8 +42,7 @@ FORMAT_NAME = "cairo_2d_sim planar"
 #: Domain name the demonstrations are stored under, and their coordinates (world frame).
 DOMAIN_NAME = "planar"
 CONFIGURATION_NAMES = ("x", "y", "theta")
-#: The simulator's screen size (px).
-SCREEN_WIDTH_PX = 1800.0
+#: The simulator's screen height (px; the y flip).
 SCREEN_HEIGHT_PX = 1000.0
 #: Constraint flag name -> constraint id.
 PLANAR_CONSTRAINT_FLAGS = {"c1": 1, "c2": 2, "c3": 3}

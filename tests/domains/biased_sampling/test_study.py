@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.domains.biased_sampling.study (Domain I), its synthetic demonstrator and its CLI command."""
+"""Tests for ipd_drake.domains.biased_sampling.study (Domain I), its synthetic demonstrator and its
+CLI command."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Tests for ipd_drake.domains.pouring.synthetic: the synthetic Domain III (Sawyer pouring) demonstrator."""
+"""Tests for ipd_drake.domains.pouring.synthetic: the synthetic Domain III (Sawyer pouring)
+demonstrator."""
 
 import dataclasses
 import json
