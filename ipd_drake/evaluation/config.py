@@ -93,6 +93,9 @@ class EvaluationConfig:
     synthetic_participants: int = 3
     synthetic_demos_per_participant: int = 3
     synthetic_noise_level: float = 1.0
+    # Share in [0, 1] of each synthetic participant's demonstrations that take the
+    # intersection dooming a later segment (ipd_drake.lfd.synthetic; the misleading study).
+    synthetic_misleading_share: float = 0.0
     # The keyframe model (KDE bandwidth, blip cleaning, transition windows).
     keyframes: KeyframeModelOptions = dataclasses.field(default_factory=KeyframeModelOptions)
     # Omega Optimization (CO uses it without the keyframe term).
@@ -130,6 +133,10 @@ class EvaluationConfig:
         _check_int("synthetic_participants", self.synthetic_participants, 1)
         _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1)
         _check_number("synthetic_noise_level", self.synthetic_noise_level)
+        _check_number("synthetic_misleading_share", self.synthetic_misleading_share)
+        if self.synthetic_misleading_share > 1:
+            raise ConfigError(f"synthetic_misleading_share must be in [0, 1], got "
+                              f"{self.synthetic_misleading_share}")
         _check_number("uniform_fraction", self.uniform_fraction)
         if self.uniform_fraction > 1:
             raise ConfigError(f"uniform_fraction must be in [0, 1], got {self.uniform_fraction}")
