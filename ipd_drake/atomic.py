@@ -44,6 +44,15 @@ def write_csv(table, path: str | os.PathLike) -> Path:
     return Path(path)
 
 
+def save_figure(fig, path: str | os.PathLike, **savefig_kwargs) -> Path:
+    """Saves a matplotlib figure atomically (the format from the path's suffix); returns it."""
+    path = Path(path)
+    savefig_kwargs.setdefault("format", path.suffix.lstrip(".") or "png")
+    with replacing(path) as tmp:
+        fig.savefig(tmp, **savefig_kwargs)
+    return path
+
+
 def output_folder(path: str | os.PathLike, *, flag: str = "--out") -> Path:
     """Creates (if needed) and returns a writable output folder, or explains why it cannot.
 

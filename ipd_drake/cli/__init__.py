@@ -81,9 +81,14 @@ def report_specs(domain_names) -> dict:
 def cmd_report(args: argparse.Namespace) -> int:
     """``report DIR``: summary tables (paper layout, Markdown and CSV) and PNG plots."""
     from ipd_drake import domains
+    from ipd_drake.evaluation import batch, studies
     from ipd_drake.evaluation.report import write_report
 
-    files = write_report(args.directory, out_dir=args.out, specs=report_specs(domains.names()))
+    if studies.is_study(batch.read_trials(args.directory)):
+        files = studies.write_study_report(args.directory, out_dir=args.out)
+    else:
+        files = write_report(args.directory, out_dir=args.out,
+                             specs=report_specs(domains.names()))
     for f in files:
         print(f)
     return 0
@@ -130,6 +135,9 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     r.add_argument("directory", metavar="DIR",
                    help="an evaluate command's --out folder (trials.db or trials.csv)")
     r.add_argument("--out", metavar="DIR", help="write the report here (default: DIR)")
+    from ipd_drake.cli.study import register as register_studies
+
+    register_studies(top)
     for entry in domains.entries():
         if entry.register_commands is not None:
             entry.register_commands(groups)

@@ -99,7 +99,10 @@ EVALUATE_FIELDS = {"demos": "demos", "participants": "participants", "trials": "
                    "segment_time_limit": "planner.max_time_s", "seed": "seed",
                    "synthetic_seed": "synthetic_seed", "synthetic_noise": "synthetic_noise_level",
                    "trial_time_budget": "trial_time_budget_s", "out": "out",
-                   "segment_planner": "segment_planner"}
+                   "segment_planner": "segment_planner", "remedy": "remedy.enabled",
+                   "remedy_budget": "remedy.time_budget_s",
+                   "strict_intersection_points": "strict_intersection_points",
+                   "synthetic_misleading": "synthetic_misleading_share"}
 
 
 def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
@@ -146,8 +149,15 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
                             help=f"the planner of every segment ({defaults.segment_planner}; "
                                  "OMPL's need the optional ompl package)")
     add_synthetic_arguments(parser, defaults)
+    add_method_arguments(parser, defaults)
     parser.add_argument("--out", help=f"output folder ({defaults.out}): trials.db (the trial "
                                       "store), trials.csv, summaries, plots")
+    add_batch_arguments(parser, defaults)
+
+
+def add_batch_arguments(parser: argparse.ArgumentParser, defaults) -> None:
+    """The batch engine's flags: workers or a Dask scheduler, resume, overwrite, the trial
+    budget."""
     g = parser.add_argument_group("batch engine")
     g.add_argument("--workers", type=non_negative_int, default=None, metavar="K",
                    help="local worker processes (default: one per available CPU; 0 runs the "
@@ -164,14 +174,87 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
                         f"timeout failure ({defaults.trial_time_budget_s:g})")
 
 
+def add_method_arguments(parser: argparse.ArgumentParser, defaults) -> None:
+    """``--remedy``, ``--remedy-budget`` and ``--strict-intersection-points``: the options of
+    IPD-Relaxation beyond the paper's protocol (off by default)."""
+    parser.add_argument("--remedy", action="store_true", default=None,
+                        help="retry a failed segment from a redrawn intersection point, other "
+                             "keyframe modes first (off: the paper's protocol)")
+    parser.add_argument("--remedy-budget", type=positive_float, metavar="S",
+                        help="wall-clock budget of one plan with its retries in s "
+                             f"({defaults.remedy.time_budget_s:g})")
+    parser.add_argument("--strict-intersection-points", action="store_true", default=None,
+                        help="the paper's reading: an intersection point off a segment's "
+                             "manifold fails the segment (off: CBiRRT2 steps onto it)")
+
+
 def add_synthetic_arguments(parser: argparse.ArgumentParser, defaults) -> None:
-    """``--synthetic-seed`` and ``--synthetic-noise``: vary the built-in demonstrators."""
+    """``--synthetic-seed``, ``--synthetic-noise`` and ``--synthetic-misleading``: vary the
+    built-in demonstrators."""
     parser.add_argument("--synthetic-seed", type=non_negative_int, metavar="S",
                         help="seed of the synthetic demonstrators (default: the base seed)")
     parser.add_argument("--synthetic-noise", type=non_negative_float, metavar="L",
                         help="noise level of the synthetic demonstrators, a multiplier of "
                              f"every human-like imperfection ({defaults.synthetic_noise_level:g};"
                              " 0 = an ideal demonstrator)")
+    parser.add_argument("--synthetic-misleading", type=fraction, metavar="SHARE",
+                        help="share of each synthetic participant's demonstrations that take "
+                             "the intersection dooming a later segment "
+                             f"({defaults.synthetic_misleading_share:g})")
+
+
+def add_demo_arguments(parser: argparse.ArgumentParser, defaults, *, out: str,
+                       out_help: str) -> None:
+    """The flags every ``demo`` command shares: the demonstrations, the condition, the seed.
+
+    Args:
+        parser: the command's parser.
+        defaults: the domain's default evaluation config (its values go into the help texts).
+        out, out_help: the default output folder and what goes there.
+    """
+    from ipd_drake.evaluation.config import IP_METHODS
+    from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
+
+    parser.add_argument("--demos", metavar="PATH", help="real demonstrations instead of "
+                        "synthetic ones (a file, a folder, or a folder of participant folders)")
+    parser.add_argument("--participant", help="which participant of --demos (default: the "
+                        "first)")
+    parser.add_argument("--num-demos", type=positive_int,
+                        default=defaults.synthetic_demos_per_participant,
+                        help="synthetic demonstrations "
+                             f"({defaults.synthetic_demos_per_participant})")
+    add_synthetic_arguments(parser, defaults)
+    parser.add_argument("--ip-method", default="OO", choices=IP_METHODS,
+                        help="intersection-point method (OO)")
+    parser.add_argument("--sampling", default="biased", choices=SAMPLINGS)
+    add_method_arguments(parser, defaults)
+    parser.add_argument("--seed", type=non_negative_int, default=0)
+    parser.add_argument("--out", default=out, help=f"output folder for {out_help}")
+
+
+def demo_config(args: argparse.Namespace, schema):
+    """The config of a ``demo`` command: one participant (the first of ``--demos``, or one
+    synthetic demonstrator seeded by ``--synthetic-seed`` or else ``--seed``).
+
+    Raises:
+        ConfigError: a value is invalid (names the field).
+    """
+    config = schema()
+    config.demos = args.demos or ""
+    config.synthetic_participants = 1
+    config.synthetic_demos_per_participant = args.num_demos
+    config.participants = [args.participant] if args.participant else []
+    if args.synthetic_seed is not None:
+        config.synthetic_seed = args.synthetic_seed
+    else:
+        config.seed = args.seed
+    for flag in ("synthetic_noise", "synthetic_misleading", "remedy", "remedy_budget",
+                 "strict_intersection_points"):
+        value = getattr(args, flag, None)
+        if value is not None:
+            _set_field(config, EVALUATE_FIELDS[flag], value)
+    config.validate()
+    return config
 
 
 def _set_field(config, dotted: str, value) -> None:
@@ -213,8 +296,9 @@ def dump_config_if_asked(args: argparse.Namespace, config) -> bool:
 
 
 def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str,
-                      report_specs: dict | None = None):
-    """Runs a batch for an ``evaluate`` command: store in ``config.out``, progress bar, report.
+                      report_specs: dict | None = None, report: bool = True):
+    """Runs a batch for an ``evaluate`` command: store in ``config.out``, progress bar, report
+    (the paper's layout; ``report=False`` leaves it to the caller).
 
     Returns:
         ``(result, exit_code)``: the :class:`ipd_drake.evaluation.batch.BatchResult` (None when
@@ -240,6 +324,6 @@ def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str
     counts = ", ".join(f"{n} {k}" for k, n in result.counts.items() if n)
     print(f"{result.ran} trial(s) run, {result.skipped} already finished, {result.planned} "
           f"planned ({counts}) in {result.elapsed_s:.1f} s")
-    files = write_report(out, specs=report_specs)
-    print(f"wrote {result.trials_csv}, " + ", ".join(str(f) for f in files))
+    files = write_report(out, specs=report_specs) if report else []
+    print(f"wrote {result.trials_csv}" + "".join(f", {f}" for f in files))
     return result, 0

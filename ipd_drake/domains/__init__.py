@@ -30,6 +30,20 @@ REGISTRY: dict[str, str] = {
 
 
 @dataclasses.dataclass(frozen=True)
+class ExperimentHooks:
+    """A domain's batch experiment, for commands that run it generically (the studies)."""
+
+    # Its evaluation config (an ipd_drake.evaluation.config.EvaluationConfig subclass).
+    config_type: type
+    # config -> {participant: demonstrations} from its built-in synthetic demonstrators.
+    synthetic_participants: Callable[[Any], dict]
+    # (config, demonstrations by participant) -> (batch task, trial keys).
+    build_task: Callable[[Any, dict], tuple[Any, list]]
+    # What its misleading demonstrations do (one line, for help texts and reports).
+    misleading: str = ""
+
+
+@dataclasses.dataclass(frozen=True)
 class DomainEntry:
     """What the command line and the report need of a domain (callables import lazily)."""
 
@@ -52,6 +66,8 @@ class DomainEntry:
     register_commands: Callable[[dict], None] | None = None
     # () -> its ipd_drake.evaluation.report.ReportSpec (units, the paper's numbers).
     report_spec: Callable[[], Any] | None = None
+    # () -> its ExperimentHooks (domains with IPD-Relaxation trials and synthetic data).
+    experiment: Callable[[], ExperimentHooks] | None = None
 
 
 def names() -> tuple[str, ...]:

@@ -33,6 +33,7 @@ from ipd_drake.lfd.keyframes import KeyframeModelOptions
 from ipd_drake.omega.points import IntersectionMethod, OmegaOptions
 from ipd_drake.planning.segment import SEGMENT_PLANNERS
 from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS, SequencingOptions
+from ipd_drake.sequencing.remedy import RemedyOptions
 
 #: The intersection-point methods, in the paper's order.
 IP_METHODS = tuple(m.value for m in IntersectionMethod)
@@ -107,6 +108,12 @@ class EvaluationConfig:
     # The segment planner: "cbirrt" (ours), or OMPL's "ompl-projected", "ompl-atlas",
     # "ompl-tangent-bundle" (the optional ompl package; Euclidean joint-space metrics only).
     segment_planner: str = "cbirrt"
+    # Retries after a failed segment (enabled: false keeps the paper's protocol).
+    remedy: RemedyOptions = dataclasses.field(default_factory=RemedyOptions)
+    # The paper's reading of off-manifold intersection points (KF's): one farther than its
+    # set's tolerance from a segment's manifold fails the segment (false: our CBiRRT2 steps
+    # onto the manifold from it).
+    strict_intersection_points: bool = False
     # Wall-clock budget of one trial (s); a trial over it is a timeout failure.
     trial_time_budget_s: float = 600.0
     # Output folder (trials.db, trials.csv, summaries, plots).
@@ -116,7 +123,9 @@ class EvaluationConfig:
         """The sequencing options of every trial (method and sampling come from its key)."""
         return SequencingOptions(planner=self.planner, uniform_fraction=self.uniform_fraction,
                                  max_candidates=self.max_candidates, omega=self.omega,
-                                 smoothing=self.smoothing, segment_planner=self.segment_planner)
+                                 smoothing=self.smoothing, segment_planner=self.segment_planner,
+                                 remedy=self.remedy,
+                                 strict_intersection_points=self.strict_intersection_points)
 
     def synthetic_base_seed(self) -> int:
         """The synthetic demonstrators' seed."""
@@ -149,6 +158,7 @@ class EvaluationConfig:
         _check_number("omega.keyframe_weight", self.omega.keyframe_weight)
         for name, check in (("planner", self.planner.validate),
                             ("smoothing", self.smoothing.validate),
+                            ("remedy", self.remedy.validate),
                             ("keyframes", self.keyframes.validate)):
             try:
                 check()

@@ -92,6 +92,8 @@ class TrialRow:
     planning_time_s: float = math.inf
     # Why it failed ("" on success).
     failure_reason: str = ""
+    # The remedy's retries (0 with the remedy off).
+    retries: int = 0
 
     @classmethod
     def columns(cls) -> tuple[str, ...]:

@@ -200,6 +200,42 @@ class _KdeDistribution:
         Q = self.feature_map.from_features(F)
         return Q[0] if n is None else Q
 
+    def sample_avoiding(self, rng: np.random.Generator, avoid: np.ndarray, radius: float, *,
+                        max_tries: int = 32) -> np.ndarray | None:
+        """One draw farther than ``radius`` (feature units) from every configuration of
+        ``avoid``, other modes first; None when ``max_tries`` draws all fell near them.
+
+        Kernel centres farther than ``radius`` from every avoided configuration are drawn from
+        first (the other modes of the distribution); only when there are none do the draws
+        come from every centre. A draw near an avoided configuration is rejected and redrawn.
+        The number of draws depends on the data and ``rng`` only (seeded, reproducible).
+
+        Args:
+            rng: the generator (``rng.integers`` then ``rng.standard_normal`` per try).
+            avoid: (m, nq) configurations (world units) whose neighbourhoods are excluded.
+            radius: the neighbourhoods' radius in feature space (the KDE bandwidth's units).
+            max_tries: the bound on draws.
+        """
+        rng = _check_rng(rng)
+        avoid_f = _to_features(self.feature_map, np.atleast_2d(np.asarray(avoid, dtype=float)))
+        if avoid_f.shape[0] == 0:
+            return self.sample(rng)
+
+        def near(F: np.ndarray) -> np.ndarray:
+            d = np.linalg.norm(F[:, None, :] - avoid_f[None, :, :], axis=2)
+            return (d <= radius).any(axis=1)
+
+        centres = np.flatnonzero(~near(self._features))
+        if centres.size == 0:
+            centres = np.arange(self._features.shape[0])
+        for _ in range(int(max_tries)):
+            c = centres[rng.integers(0, centres.size)]
+            offset = rng.standard_normal(self._features.shape[1])
+            f = self._features[c] + float(self.bandwidth) * offset
+            if not near(f[None, :])[0]:
+                return self.feature_map.from_features(f[None, :])[0]
+        return None
+
     def log_density(self, Q: np.ndarray) -> np.ndarray:
         """Log KDE density at configurations, in feature space.
 

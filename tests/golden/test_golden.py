@@ -23,9 +23,16 @@ from ipd_drake.cli import main
 GOLDEN = Path(__file__).resolve().parent
 
 
+#: Columns added after the golden files were written, and the value they must have there.
+ADDED_COLUMNS = {"retries": 0}
+
+
 def _compare(out: Path, name: str) -> None:
     got = pd.read_csv(out / "trials.csv").drop(columns="planning_time_s")
     want = pd.read_csv(GOLDEN / f"{name}_trials.csv")
+    for column, value in ADDED_COLUMNS.items():
+        assert (got[column] == value).all(), column
+    got = got.drop(columns=list(ADDED_COLUMNS))
     assert list(got.columns) == list(want.columns)
     assert len(got) == len(want)
     for column in want.columns:

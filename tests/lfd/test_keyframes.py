@@ -375,3 +375,22 @@ def test_real_planar_participants_1_to_3():
         model = mut.fit_keyframe_model(own, feature_map=DOMAIN)
         assert model.constraint_sequence == dut.constraint_sequence
         np.testing.assert_allclose(model.transitions[1].mean[:2], [405.0, 895.0], atol=20.0)
+
+
+def test_sample_avoiding_draws_from_the_other_modes_first():
+    """Two modes 1.0 apart: avoiding one, every draw comes from the other; avoiding both,
+    draws stay outside both neighbourhoods or give up (None)."""
+    from ipd_drake.lfd.keyframes import ConfigurationKde
+
+    samples = np.array([[0.0, 0.0]] * 5 + [[1.0, 0.0]] * 5)
+    kde = ConfigurationKde(samples=samples, feature_map=IdentityFeatures(), bandwidth=0.05)
+    rng = np.random.default_rng(3)
+    draws = np.array([kde.sample_avoiding(rng, np.array([[0.0, 0.0]]), 0.3)
+                      for _ in range(200)])
+    assert np.all(np.linalg.norm(draws - [1.0, 0.0], axis=1) < 0.3)
+    both = np.array([[0.0, 0.0], [1.0, 0.0]])
+    for _ in range(20):
+        q = kde.sample_avoiding(rng, both, 0.3, max_tries=8)
+        assert q is None or np.min(np.linalg.norm(both - q, axis=1)) > 0.3
+    a = [kde.sample_avoiding(np.random.default_rng(9), both[:1], 0.3) for _ in range(2)]
+    np.testing.assert_array_equal(a[0], a[1])

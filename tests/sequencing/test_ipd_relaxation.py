@@ -81,3 +81,79 @@ def test_unreachable_intersection_is_reported(setup):
     assert not result.success
     assert result.failure_reason.startswith("intersection 3 (2, 3)")
     assert "no feasible point" in result.failure_reason
+
+
+# ----------------------------------------------------------------------------- the remedy
+@pytest.fixture(scope="module")
+def misled():
+    """A model of three demonstrations that all take the bottom green line."""
+    from ipd_drake.domains.planar.synthetic import PlanarDemonstratorOptions
+
+    domain = PlanarDomain()
+    demos = generate_planar_demonstrations(
+        3, rng=np.random.default_rng(5), options=PlanarDemonstratorOptions(misleading_share=1))
+    return PlanarProblem(domain), fit_keyframe_model(demos, feature_map=domain)
+
+
+def remedy(**changes):
+    return mut.RemedyOptions(enabled=True, **changes)
+
+
+def test_misleading_model_dooms_oo_and_the_remedy_recovers(misled):
+    problem, _ = misled
+    without = plan(misled, 0, method="OO")
+    assert not without.success and without.failure_reason.startswith("segment ")
+    assert without.intersection_points[1].piece == "bottom"
+    fixed = plan(misled, 0, method="OO", remedy=remedy())
+    assert fixed.success, fixed.failure_reason
+    assert fixed.retries and all(r.startswith(f"retry {k + 1}: ")
+                                 for k, r in enumerate(fixed.retries))
+    assert fixed.intersection_points[1].piece == "top"
+    assert np.array_equal(fixed.path[0], problem.start)
+    assert np.array_equal(fixed.path[-1], problem.goal)
+    again = plan(misled, 0, method="OO", remedy=remedy())
+    assert again.retries == fixed.retries and np.array_equal(again.path, fixed.path)
+
+
+def test_remedy_changes_nothing_when_the_first_attempt_succeeds(setup):
+    a = plan(setup, 4, method="OO")
+    b = plan(setup, 4, method="OO", remedy=remedy())
+    assert a.success and b.success and not b.retries
+    assert np.array_equal(a.path, b.path)
+
+
+def test_remedy_is_bounded_by_its_retries_and_its_budget(misled):
+    capped = plan(misled, 1, method="OO", remedy=remedy(max_retries=1))
+    assert not capped.success and len(capped.retries) == 1
+    assert "1 retries used up" in capped.failure_reason
+    assert "[retry 1: segment " in capped.failure_reason
+    budget = 0.3
+    timed = plan(misled, 1, method="OO", remedy=remedy(time_budget_s=budget, max_retries=50))
+    assert not timed.success and "time budget of 0.3 s used up" in timed.failure_reason
+    # Every segment's time limit is cut to what is left; slack for one projection step.
+    assert timed.planning_time_s < budget + 1.0
+
+
+def test_remedy_redrawing_the_start_first_is_worse_here(misled):
+    """The issue's literal reading (the failed segment's start first) excludes the good top
+    corner when the end was the bad pick; the default redraws the end first."""
+    start_first = plan(misled, 0, method="OO", remedy=remedy(redraw_first="start"))
+    assert not start_first.success
+
+
+def test_strict_intersection_points_fail_kf_and_leave_oo_alone(setup):
+    kf = plan(setup, 3, method="KF", strict_intersection_points=True)
+    assert not kf.success
+    assert "off the manifold" in kf.failure_reason and "strict" in kf.failure_reason
+    a = plan(setup, 3, method="OO")
+    b = plan(setup, 3, method="OO", strict_intersection_points=True)
+    assert b.success and np.array_equal(a.path, b.path)
+
+
+def test_bad_remedy_options_are_named():
+    with pytest.raises(ValueError, match="remedy.max_retries"):
+        mut.RemedyOptions(max_retries=-1).validate()
+    with pytest.raises(ValueError, match="remedy.redraw_first"):
+        mut.RemedyOptions(redraw_first="middle").validate()
+    with pytest.raises(ValueError, match="remedy.time_budget_s"):
+        mut.RemedyOptions(time_budget_s=0).validate()

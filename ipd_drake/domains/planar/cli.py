@@ -3,23 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from ipd_drake.atomic import output_folder
 from ipd_drake.cli.common import (
     EXIT_FAILURE,
     add_command,
+    add_demo_arguments,
     add_evaluate_arguments,
-    add_synthetic_arguments,
+    demo_config,
     dump_config_if_asked,
     evaluation_config,
-    non_negative_int,
-    positive_int,
     run_batch_command,
 )
 from ipd_drake.domains.planar.experiment import REPORT_SPEC, PlanarEvaluationConfig
-from ipd_drake.evaluation.config import IP_METHODS
-from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -31,17 +27,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from ipd_drake.lfd.keyframes import format_sequence
 
     out = output_folder(args.out, flag="--out")
-    config = dataclasses.replace(
-        PlanarEvaluationConfig(), demos=args.demos or "", synthetic_participants=1,
-        synthetic_demos_per_participant=args.num_demos,
-        participants=[args.participant] if args.participant else [])
-    if args.synthetic_seed is not None:
-        config.synthetic_seed = args.synthetic_seed
-    else:
-        config.seed = args.seed
-    if args.synthetic_noise is not None:
-        config.synthetic_noise_level = args.synthetic_noise
-    config.validate()
+    config = demo_config(args, PlanarEvaluationConfig)
     run = run_planar_demo(config, method=args.ip_method, sampling=args.sampling, seed=args.seed)
     scores, plan = run.scores, run.plan
     png = plot_planar_run(out / "planar_demo.png", domain=run.problem.domain, demos=run.demos,
@@ -58,6 +44,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
               f"(violation {ip.violation:.3g} x tolerance)")
     reason = scores["failure_reason"]
     print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    if plan.retries:
+        print(f"remedy: {len(plan.retries)} retries")
     if plan.success:
         print(f"path length: {scores['path_length']:.0f} px (xy); "
               f"{scores['path_length_paper']:.0f} (paper's x, y, theta-deg convention)")
@@ -89,19 +77,7 @@ def register(groups: dict) -> None:
     p = add_command(groups["demo"], "planar", cmd_demo,
                     "the planar domain (paper Domain II): plan one run, print a summary, write "
                     "a PNG")
-    p.add_argument("--demos", metavar="PATH", help="real demonstrations instead of synthetic "
-                   "ones (a file, a folder, or a folder of participant folders)")
-    p.add_argument("--participant", help="which participant of --demos (default: the first)")
-    p.add_argument("--num-demos", type=positive_int,
-                   default=defaults.synthetic_demos_per_participant,
-                   help="synthetic demonstrations "
-                        f"({defaults.synthetic_demos_per_participant})")
-    add_synthetic_arguments(p, defaults)
-    p.add_argument("--ip-method", default="OO", choices=IP_METHODS,
-                   help="intersection-point method (OO)")
-    p.add_argument("--sampling", default="biased", choices=SAMPLINGS)
-    p.add_argument("--seed", type=non_negative_int, default=0)
-    p.add_argument("--out", default="out/demo_planar", help="output folder for the PNG")
+    add_demo_arguments(p, defaults, out="out/demo_planar", out_help="the PNG")
     e = add_command(groups["evaluate"], "planar", cmd_evaluate,
                     "the planar domain: trials.csv, summary.csv, summary.md (Table II layout)")
     add_evaluate_arguments(e, defaults)

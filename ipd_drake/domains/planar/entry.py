@@ -38,7 +38,16 @@ def _report_spec():
     return REPORT_SPEC
 
 
+def _experiment():
+    from ipd_drake.domains import ExperimentHooks
+    from ipd_drake.domains.planar import experiment
+
+    return ExperimentHooks(experiment.PlanarEvaluationConfig, experiment.synthetic_participants,
+                           experiment.build_task,
+                           misleading="the (1, 2) corner on the bottom green line")
+
+
 ENTRY = DomainEntry(name="planar", title="the planar agent (paper Domain II)",
                     published_format="cairo_2d_sim", rules=_rules,
                     inspection_domain=_inspection_domain, register_commands=_register,
-                    report_spec=_report_spec)
+                    report_spec=_report_spec, experiment=_experiment)

@@ -132,7 +132,7 @@ def score_plan(plan: SequencePlan, problem: PlanarProblem,
     domain = problem.domain
     success = bool(plan.success and domain.is_success(plan.path[-1]))
     values = dict(success=success, planning_time_s=plan.planning_time_s,
-                  failure_reason=plan.failure_reason)
+                  failure_reason=plan.failure_reason, retries=len(plan.retries))
     if not plan.success:
         return values
     if not success:
@@ -221,7 +221,9 @@ def synthetic_participants(config: EvaluationConfig) -> dict[str, list[Demonstra
         rng = np.random.default_rng(np.random.SeedSequence([seed, _SYNTHETIC_STREAM, k]))
         out[name] = generate_planar_demonstrations(
             config.synthetic_demos_per_participant, rng=rng, participant=name,
-            options=PlanarDemonstratorOptions(noise_level=config.synthetic_noise_level))
+            options=PlanarDemonstratorOptions(
+                noise_level=config.synthetic_noise_level,
+                misleading_share=config.synthetic_misleading_share))
     return out
 
 

@@ -33,6 +33,20 @@ imitates a careful demonstrator instead: it homes onto the line before a corner 
 ``settle_std_px`` before toggling, so at ``noise_level = 1`` each set is satisfied on roughly
 85-100 % of its ticks, and at ``noise_level = 0`` on all of them.
 
+**Misleading demonstrations** (``misleading_share``, the misleading study of issue 12): a share
+of the demonstrations takes the *bottom* branch of the disjoint green leaves. The demonstrator
+drives *down* the red line to the bottom corner (405, 295 world), aims, toggles c2 on and c1 off
+there, drives along the bottom green line to x = 1205, then leaves it (teleoperation does not
+hold the agent on a line) and climbs x = 1205 to the top-right corner, where it toggles c3 on
+and c2 off as an honest demonstrator does, and drives down the blue line to the goal. The
+(1) -> (1,2) keyframe of such a demonstration lies at the bottom intersection, a valid point of
+(1) and (2) from which the (2) segment cannot reach the only (2, 3) intersection (the bottom
+line is a different connected piece of the green constraint): a choice a human can show and the
+planner cannot use. Which demonstrations mislead is :func:`ipd_drake.lfd.synthetic.misleading_flags`
+(the first ``round(share * n)``); a misleading demonstration draws the same random numbers as
+the honest one for everything they share (the climb draws from its own child stream), so it
+is the same person making the other choice.
+
 Every stochastic choice draws from the ``rng`` passed in (one child seed per demonstration, drawn
 up front), with a number of draws that does not depend on the options: the same generator state
 gives bitwise-identical demonstrations, the first k of n demonstrations do not depend on n, and a
@@ -55,6 +69,7 @@ from ipd_drake.domains.planar.world import (
     wrap_angle,
 )
 from ipd_drake.lfd.demonstrations import Demonstration
+from ipd_drake.lfd.synthetic import misleading_flags
 
 _logger = logging.getLogger(__name__)
 
@@ -153,6 +168,9 @@ class PlanarDemonstratorOptions:
     pause_duration_s: float = 1.0
     # Shortest time any constraint set stays annotated (s), so the sequence is always complete.
     min_segment_s: float = 0.1
+    # Share in [0, 1] of the demonstrations that take the bottom green line (misleading; see
+    # the module docstring). Not an imperfection: not scaled by noise_level.
+    misleading_share: float = 0.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first out-of-range field."""
@@ -168,7 +186,7 @@ class PlanarDemonstratorOptions:
             if f.name not in positive and not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"PlanarDemonstratorOptions.{f.name} must be a finite number "
                                  f">= 0, got {value!r}")
-        for name in ["free_rotation_probability", "pause_probability",
+        for name in ["free_rotation_probability", "pause_probability", "misleading_share",
                      "final_heading_keep_probability", "final_heading_face_motion_probability"]:
             if getattr(self, name) > 1:
                 raise ValueError(f"PlanarDemonstratorOptions.{name} is a probability, got "
@@ -205,11 +223,13 @@ def generate_planar_demonstrations(num_demos: int, *, rng: np.random.Generator,
     options.validate()
     _check_geometry(domain)
     seeds = rng.integers(0, 2**63 - 1, size=num_demos, dtype=np.int64)
+    flags = misleading_flags(num_demos, options.misleading_share)
     demos = []
-    for index, seed in enumerate(seeds):
+    for index, (seed, misleading) in enumerate(zip(seeds, flags, strict=True)):
         demo = generate_planar_demonstration(
             rng=np.random.default_rng(int(seed)), domain=domain, options=options,
-            participant=participant, metadata={"demo_index": index, "demo_seed": int(seed)})
+            participant=participant, misleading=misleading,
+            metadata={"demo_index": index, "demo_seed": int(seed)})
         demos.append(demo)
     return demos
 
@@ -217,6 +237,7 @@ def generate_planar_demonstrations(num_demos: int, *, rng: np.random.Generator,
 def generate_planar_demonstration(*, rng: np.random.Generator, domain: PlanarDomain | None = None,
                                   options: PlanarDemonstratorOptions | None = None,
                                   participant: str = "synthetic",
+                                  misleading: bool = False,
                                   metadata: dict | None = None) -> Demonstration:
     """One synthetic demonstration (see :func:`generate_planar_demonstrations`).
 
@@ -225,13 +246,15 @@ def generate_planar_demonstration(*, rng: np.random.Generator, domain: PlanarDom
         domain: the planar domain (default geometry when None).
         options: demonstrator options (defaults when None).
         participant: the ``participant`` field.
+        misleading: take the bottom green line (see the module docstring).
         metadata: extra entries merged into the demonstration's metadata.
     """
     domain = domain or PlanarDomain()
     options = options or PlanarDemonstratorOptions()
     options.validate()
     _check_geometry(domain)
-    return _Demonstrator(domain, options, rng).run(participant, metadata or {})
+    return _Demonstrator(domain, options, rng).run(participant, metadata or {},
+                                                   misleading=misleading)
 
 
 # ===================================================================================== internals
@@ -488,10 +511,14 @@ class _Demonstrator:
             self.add(_Move(self.q, axis, a_land, perp_fn, d_forward, correction, acc, heading_fn))
 
     # ------------------------------------------------------------------ the task
-    def run(self, participant: str, extra_metadata: dict) -> Demonstration:
+    def run(self, participant: str, extra_metadata: dict, *,
+            misleading: bool = False) -> Demonstration:
         d, o, rng, noise = self.domain, self.opt, self.rng, self.noise
         c1_x, c3_x = float(d.config.c1_x_px), float(d.config.c3_x_px)
         top_y = float(d.c2_y_values[0])
+        # The misleading demonstrator's green line, and the stream of its climb off it.
+        green_y = float(d.c2_y_values[-1]) if misleading else top_y
+        climb_rng = rng.spawn(1)[0] if misleading else None
         start_y, goal_y = float(d.start[1]), float(d.goal[1])
         tx, ty = (float(v) for v in d.target_xy)
         # Draws made up front so the stream does not depend on what happens later.
@@ -515,9 +542,10 @@ class _Demonstrator:
         self.hold(self.lag())
         nominal.append(self.t)                       # c1 on
         self.hold(self.lag())
-        # (1): up the red line to the top corner; aim at the target; c2 on; c1 off.
+        # (1): up the red line to the top corner (misleading: down to the bottom one); aim at
+        # the target; c2 on; c1 off.
         self.maybe_free_rotation()
-        self.line(1, top_y, c1_x)
+        self.line(1, green_y, c1_x)
         self.hold(self.lag())
         self.rotate_to(float(aim(self.q[0], self.q[1], np.zeros(1))[0]))
         self.hold(self.lag())
@@ -525,8 +553,13 @@ class _Demonstrator:
         self.hold(self.dwell())
         nominal.append(self.t)                       # c1 off
         self.hold(self.lag())
-        # (2): along the top green line, heading aimed at the target; c3 on; c2 off.
-        self.line(0, c3_x, top_y, heading_fn=aim)
+        # (2): along the top green line, heading aimed at the target; c3 on; c2 off. The
+        # misleading demonstrator drives the bottom line, then climbs off it to the top corner.
+        self.line(0, c3_x, green_y, heading_fn=aim)
+        if misleading:
+            self.rng = climb_rng
+            self.line(1, top_y, c3_x, heading_fn=aim)
+            self.rng = rng
         self.hold(self.lag())
         nominal.append(self.t)                       # c3 on
         self.hold(self.dwell())
@@ -563,6 +596,7 @@ class _Demonstrator:
                 "toggle_times_s": [float(v) for v in toggles],
                 "toggle_events": ["c1 on", "c2 on", "c1 off", "c3 on", "c2 off"],
                 "final_heading_behaviour": final_kind,
+                "misleading": bool(misleading),
                 **extra_metadata,
             })
         if demo.constraint_sequence() != list(INTENDED_SEQUENCE):

@@ -44,7 +44,17 @@ def _report_spec():
     return REPORT_SPEC
 
 
+def _experiment():
+    from ipd_drake.domains import ExperimentHooks
+    from ipd_drake.domains.pouring import experiment
+
+    return ExperimentHooks(experiment.PouringEvaluationConfig,
+                           experiment.synthetic_participants, experiment.build_task,
+                           misleading="a pour pose on the blocked side")
+
+
 ENTRY = DomainEntry(name="pouring", title="pouring with a Sawyer (paper Domain III)",
                     published_format="cairo_sawyer", rules=_rules,
                     inspection_domain=_inspection_domain, inspect_extras=_inspect_extras,
-                    register_commands=_register, report_spec=_report_spec)
+                    register_commands=_register, report_spec=_report_spec,
+                    experiment=_experiment)

@@ -165,7 +165,7 @@ def score_plan(plan: SequencePlan, problem: PouringProblem,
                reference: np.ndarray | None) -> dict:
     """The metric values of one plan; NaN where not defined (failed plans)."""
     values = dict(success=bool(plan.success), planning_time_s=plan.planning_time_s,
-                  failure_reason=plan.failure_reason)
+                  failure_reason=plan.failure_reason, retries=len(plan.retries))
     if not plan.success:
         return values
     trace = task_space_trace(problem, plan.path)

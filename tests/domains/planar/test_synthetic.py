@@ -193,3 +193,38 @@ def test_bad_input_is_rejected(domain):
     with pytest.raises(ValueError, match="probability"):
         mut.generate_planar_demonstrations(
             1, rng=rng, options=mut.PlanarDemonstratorOptions(pause_probability=1.5))
+
+
+def test_misleading_demonstrations_take_the_bottom_corner(domain):
+    """The first round(share * n) demonstrations toggle c2 at the bottom corner; the rest is
+    the honest demonstration, bit for bit, up to the red line."""
+    from ipd_drake.lfd.keyframes import fit_keyframe_model
+
+    options = mut.PlanarDemonstratorOptions(misleading_share=0.67)
+    demos = mut.generate_planar_demonstrations(3, rng=np.random.default_rng(4), domain=domain,
+                                               options=options)
+    honest = mut.generate_planar_demonstrations(3, rng=np.random.default_rng(4), domain=domain)
+    assert [d.metadata["misleading"] for d in demos] == [True, True, False]
+    top, bottom = domain.c2_y_values
+    for demo, reference in zip(demos, honest, strict=True):
+        assert demo.constraint_sequence() == list(mut.INTENDED_SEQUENCE)
+        first_toggle = demo.active_constraints.index((1,))
+        np.testing.assert_array_equal(demo.configurations[:first_toggle],
+                                      reference.configurations[:first_toggle])
+        corner = demo.configurations[demo.active_constraints.index((1, 2))]
+        want = bottom if demo.metadata["misleading"] else top
+        assert abs(corner[1] - want) < 10.0
+        np.testing.assert_allclose(demo.configurations[-1][:2], domain.goal[:2], atol=15.0)
+    np.testing.assert_array_equal(honest[2].configurations, demos[2].configurations)
+    model = fit_keyframe_model(demos, feature_map=domain)
+    ys = model.transitions[1].samples[:, 1]
+    assert np.sum(np.abs(ys - bottom) < 10) == 2 * np.sum(np.abs(ys - top) < 10)
+
+
+def test_share_zero_is_the_default_demonstrator(domain):
+    a = mut.generate_planar_demonstrations(
+        2, rng=np.random.default_rng(1), domain=domain,
+        options=mut.PlanarDemonstratorOptions(misleading_share=0.0))
+    b = mut.generate_planar_demonstrations(2, rng=np.random.default_rng(1), domain=domain)
+    for x, y in zip(a, b, strict=True):
+        _assert_identical(x, y)
