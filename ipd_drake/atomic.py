@@ -1,33 +1,62 @@
 """Atomic file output: write to a temporary file in the same folder, then rename.
 
-A reader (or a crash) never sees a half-written results file: either the old file or the new
-one is there.
+A reader (or a crash, a kill, a full disk) never sees a half-written results file: either the
+old file or the new one is there. Every file a command writes goes through here (tables, text,
+configs, figures, Meshcat replays); a failed write raises :class:`OutputError` naming the file,
+and leaves no temporary file behind.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 from collections.abc import Iterator
 from pathlib import Path
+
+
+class OutputError(OSError):
+    """A result file could not be written (disk full, permissions, a folder in the way).
+
+    The message names the file and says that the previous version, if any, is unchanged; the
+    command line reports it as one ``error:`` line.
+    """
+
+
+def _reason(e: OSError) -> str:
+    if e.errno == errno.ENOSPC:
+        return "no space left on the device"
+    return e.strerror or str(e) or type(e).__name__
 
 
 @contextlib.contextmanager
 def replacing(path: str | os.PathLike) -> Iterator[Path]:
     """Yields a temporary path beside ``path`` (same suffixes); renamed onto it on success.
 
-    The folder is created if needed; on an exception the temporary file is removed and ``path``
-    is left as it was.
+    The folder is created if needed; the temporary file is flushed to disk before the rename.
+    On an exception the temporary file is removed and ``path`` is left as it was.
+
+    Raises:
+        OutputError: an OSError while creating the folder, writing or renaming (the message
+            names ``path``).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")  # keeps endings such as .gz
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
         os.replace(tmp, path)
+    except OutputError:
+        raise
+    except OSError as e:
+        raise OutputError(f"cannot write {path}: {_reason(e)} (nothing was written; a previous "
+                          "version of the file, if any, is unchanged)") from e
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        with contextlib.suppress(OSError):
+            if tmp.exists():
+                tmp.unlink()
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:
@@ -42,6 +71,15 @@ def write_csv(table, path: str | os.PathLike) -> Path:
     with replacing(path) as tmp:
         table.to_csv(tmp, index=False)
     return Path(path)
+
+
+def save_figure(fig, path: str | os.PathLike, **savefig_kwargs) -> Path:
+    """Saves a matplotlib figure atomically (the format from the path's suffix); returns it."""
+    path = Path(path)
+    savefig_kwargs.setdefault("format", path.suffix.lstrip(".") or "png")
+    with replacing(path) as tmp:
+        fig.savefig(tmp, **savefig_kwargs)
+    return path
 
 
 def output_folder(path: str | os.PathLike, *, flag: str = "--out") -> Path:
@@ -63,7 +101,7 @@ def output_folder(path: str | os.PathLike, *, flag: str = "--out") -> Path:
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise ValueError(f"{flag} {folder}: cannot create the folder ({e.strerror or e})") from None
+        raise ValueError(f"{flag} {folder}: cannot create the folder ({_reason(e)})") from None
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ValueError(f"{flag} {folder}: the folder is not writable")
     return folder

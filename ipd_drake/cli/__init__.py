@@ -21,13 +21,27 @@ import sys
 from collections.abc import Sequence
 
 from ipd_drake import __version__
+from ipd_drake.atomic import OutputError
 from ipd_drake.cli.common import EXIT_INPUT_ERROR, add_command, add_group, positive_float
 from ipd_drake.lfd.demonstrations import DemonstrationFormatError
 
-# Errors reported as "error: <message>" without a traceback.
+# Errors reported as "error: <message>" without a traceback (exit code 2). OutputError: a
+# result file could not be written (disk full, ...), named in the message.
 INPUT_ERRORS = (DemonstrationFormatError, FileNotFoundError, NotADirectoryError,
                 FileExistsError, PermissionError, IsADirectoryError, NotImplementedError,
-                ValueError)
+                OutputError, ValueError)
+
+
+class UsageError(Exception):
+    """A command-line usage error (unknown flag, bad flag value), reported in one line."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser, whose usage errors are one ``error:`` line naming the command and
+    the flag (instead of the usage text and a second line); ``--help`` shows the usage."""
+
+    def error(self, message: str):  # noqa: D102  (argparse's hook; must not return)
+        raise UsageError(f"{self.prog}: {message} (see {self.prog} --help)")
 
 
 # --------------------------------------------------------------------------- demos inspect
@@ -94,7 +108,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
     """The argument parser and its subcommand actions by group ("" = top level)."""
     from ipd_drake import domains
 
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog="ipd-drake",
         description="IPD-Relaxation: sequential manifold planning from human demonstrations.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -152,7 +166,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser, _ = build_parser()
     try:
         args = parser.parse_args(argv)
-    except SystemExit as e:  # --help, --version, usage errors: keep argparse's code
+    except UsageError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+    except SystemExit as e:  # --help, --version: keep argparse's code
         return e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_INPUT_ERROR)
     configure_logging(args.verbose)
     if args.func is None:

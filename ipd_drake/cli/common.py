@@ -190,14 +190,23 @@ def evaluation_config(args: argparse.Namespace, schema):
     Raises:
         ConfigError: the file or a flag's value is invalid (names the file or field).
     """
-    from ipd_drake.evaluation.config import load_config
+    from ipd_drake.evaluation.config import ConfigError, load_config
 
     config = load_config(schema, filename=args.config) if args.config else schema()
+    given = {}  # config field -> the flag that set it
     for flag, field in EVALUATE_FIELDS.items():
         value = getattr(args, flag, None)
         if value is not None:
             _set_field(config, field, value)
-    config.validate()
+            given[field] = "--" + flag.replace("_", "-")
+    try:
+        config.validate()
+    except ConfigError as e:  # name the flag (or the file) the bad value came from
+        field = str(e).split(" ", 1)[0].rstrip(":")
+        where = given.get(field) or args.config
+        if where:
+            raise ConfigError(f"{where}: {e}") from None
+        raise
     return config
 
 

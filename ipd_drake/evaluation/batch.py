@@ -34,6 +34,7 @@ non-deterministic by nature.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -250,16 +251,21 @@ class TrialStore:
     transaction with ``synchronous=FULL``: once it returns, the row survives a SIGKILL (and a
     power cut); a row is either entirely there or not at all.
 
-    Open it with :meth:`open`; while open, an exclusive lock (``trials.db.lock``) keeps a second
-    run off the same folder.
+    Open it with :meth:`open`. While open, the store holds an exclusive OS-level lock on the
+    database file itself (``flock``, released by the kernel on any exit, even SIGKILL), so a
+    second run on the same folder is refused however its files were tampered with; there is no
+    separate lock file to go stale (one left by an older version is removed). A store that is
+    not an SQLite database, is damaged, or lacks intact metadata (schema version, fingerprint,
+    columns) while holding tables is never resumed into or adopted: only ``overwrite`` (or
+    another folder) gets past it.
     """
 
     def __init__(self, connection: sqlite3.Connection, path: Path | None,
-                 columns: Sequence[str], lock_file: Any = None):
+                 columns: Sequence[str], lock_fd: int | None = None):
         self._conn = connection
         self.path = path
         self.columns = list(columns)
-        self._lock_file = lock_file
+        self._lock_fd = lock_fd
 
     # -- opening
     @classmethod
@@ -273,12 +279,13 @@ class TrialStore:
             fingerprint: The task's fingerprint (see :meth:`BatchTask.fingerprint`).
             columns: The task's row columns.
             resume: Continue a store holding finished trials (its fingerprint must match).
-            overwrite: Discard an existing store first.
+            overwrite: Discard an existing store first (also a damaged one).
 
         Raises:
-            BatchError: Another run holds the store; the store holds finished trials and
-                neither ``resume`` nor ``overwrite`` was given; its fingerprint or columns
-                differ from this batch's.
+            BatchError: Another run holds the store; the file is a folder, not an SQLite
+                database, damaged, or holds tables without intact metadata; the store holds
+                finished trials and neither ``resume`` nor ``overwrite`` was given; its
+                fingerprint or columns differ from this batch's.
         """
         if resume and overwrite:
             raise BatchError("resume and overwrite exclude each other")
@@ -289,30 +296,64 @@ class TrialStore:
             store._create(fingerprint)
             return store
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        lock_file = _lock(path)
+        if path.is_dir():
+            raise BatchError(f"{path}: is a folder, not a trial store; use another output "
+                             "folder")
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise BatchError(f"{path}: cannot create its folder ({e.strerror or e})") from None
+        existed = path.exists() and path.stat().st_size > 0
+        lock_fd = _lock(path)
+        conn = None
+        try:
+            stale = Path(str(path) + ".lock")  # the lock file of older versions
+            if stale.exists():
+                stale.unlink(missing_ok=True)
+                _logger.info(f"removed the stale lock file {stale}")
             if overwrite:
-                for suffix in ("", "-wal", "-shm"):
+                # Empty the locked file in place (unlinking it would drop the lock), and its
+                # journal, so that nothing of the old store (damaged or not) survives.
+                for suffix in ("-wal", "-shm", "-journal"):
                     Path(str(path) + suffix).unlink(missing_ok=True)
-            existed = path.exists()
-            conn = sqlite3.connect(path, timeout=30.0)
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=FULL")
-            store = cls(conn, path, columns, lock_file)
-            if not existed or not store._has_meta():
-                store._create(fingerprint)
-                return store
-            store._check_compatible(fingerprint, resume=resume)
+                os.ftruncate(lock_fd, 0)
+                existed = False
+            try:
+                conn = sqlite3.connect(path, timeout=5.0)
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.execute("PRAGMA synchronous=FULL")
+                store = cls(conn, path, columns, lock_fd)
+                tables = store._tables()
+                if existed and tables:
+                    store._check_intact(tables)
+                    store._check_compatible(fingerprint, resume=resume)
+                else:  # a new (or empty) database: nothing to keep
+                    store._create(fingerprint)
+            except sqlite3.DatabaseError as e:
+                raise BatchError(f"{path}: not a trial store, or a damaged one ({e}); use "
+                                 "another output folder, or --overwrite to discard it") from None
             return store
         except BaseException:
-            lock_file.close()
+            if conn is not None:
+                conn.close()
+            os.close(lock_fd)
             raise
 
-    def _has_meta(self) -> bool:
-        row = self._conn.execute(
-            "SELECT name FROM sqlite_master WHERE type='table' AND name='meta'").fetchone()
-        return row is not None
+    def _tables(self) -> set[str]:
+        return {r[0] for r in self._conn.execute(
+            "SELECT name FROM sqlite_master WHERE type='table'")}
+
+    def _check_intact(self, tables: set[str]) -> None:
+        """Refuses a store whose tables or metadata are incomplete (never adopt its rows)."""
+        missing = {"meta", "plan", "trials"} - tables
+        meta = self.meta() if "meta" in tables else {}
+        lacking = [k for k in ("schema_version", "fingerprint", "columns") if k not in meta]
+        if missing or lacking:
+            what = (f"its table(s) {', '.join(sorted(missing))} are missing" if missing
+                    else f"its metadata lacks {', '.join(lacking)}")
+            raise BatchError(f"{self.path}: not an intact trial store ({what}), so its trials "
+                             "cannot be told apart from another batch's; use another output "
+                             "folder, or --overwrite to discard it")
 
     def _create(self, fingerprint: Any) -> None:
         with self._conn:
@@ -331,7 +372,11 @@ class TrialStore:
 
     def meta(self) -> dict[str, Any]:
         """The stored metadata (schema_version, fingerprint, columns, created_unix)."""
-        return {k: json.loads(v) for k, v in self._conn.execute("SELECT name, value FROM meta")}
+        try:
+            return {k: json.loads(v) for k, v in
+                    self._conn.execute("SELECT name, value FROM meta")}
+        except (TypeError, ValueError) as e:  # not our JSON: a damaged or foreign store
+            raise sqlite3.DatabaseError(f"unreadable metadata ({e})") from None
 
     def _check_compatible(self, fingerprint: Any, *, resume: bool) -> None:
         meta = self.meta()
@@ -362,7 +407,7 @@ class TrialStore:
         """Replaces the planned keys (their order is the export order)."""
         if len(set(key_ids)) != len(key_ids):
             raise ValueError("the plan holds duplicate trial keys")
-        with self._conn:
+        with self._writing("store the plan"), self._conn:
             self._conn.execute("DELETE FROM plan")
             self._conn.executemany("INSERT INTO plan VALUES (?, ?)", enumerate(key_ids))
 
@@ -377,14 +422,31 @@ class TrialStore:
         """Commits one finished trial (one transaction). A key is never recorded twice.
 
         Raises:
-            sqlite3.IntegrityError: The key is already recorded (an engine bug).
+            BatchError: The write failed (disk full, I/O error: the trials committed before
+                are kept), or the key is recorded already.
         """
         row = {c: result.row.get(c) for c in self.columns}
-        with self._conn:
+        with self._writing(f"record trial {result.key_id}"), self._conn:
             self._conn.execute(
                 "INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?)",
                 (result.key_id, result.outcome, _dumps(row), float(result.elapsed_s),
                  result.worker, result.detail, time.time()))
+
+    @contextlib.contextmanager
+    def _writing(self, what: str):
+        """Turns a failed write into a BatchError that names the store and says what is kept."""
+        try:
+            yield
+        except sqlite3.IntegrityError as e:
+            raise BatchError(f"{self.path}: cannot {what}: it is recorded already ({e}); was "
+                             "another run writing to this store?") from None
+        except (sqlite3.DatabaseError, OSError) as e:
+            kept = ""
+            with contextlib.suppress(sqlite3.Error):
+                kept = f"the {self.num_finished()} trial(s) finished before are kept; "
+            raise BatchError(f"{self.path or 'the trial store'}: cannot {what} ({e}); {kept}"
+                             "free space (or fix the folder) and run the same command with "
+                             "--resume") from None
 
     def records(self, *, planned_only: bool = True) -> list[dict[str, Any]]:
         """Finished trials as dicts: row columns plus ``outcome``, ``elapsed_s``, ``worker``,
@@ -427,9 +489,9 @@ class TrialStore:
 
     def close(self) -> None:
         self._conn.close()
-        if self._lock_file is not None:
-            self._lock_file.close()
-            self._lock_file = None
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def __enter__(self) -> TrialStore:
         return self
@@ -438,53 +500,92 @@ class TrialStore:
         self.close()
 
 
-def _lock(db_path: Path):
-    """An exclusive advisory lock beside the database (released by the kernel on any exit)."""
-    lock_path = Path(str(db_path) + ".lock")
-    f = open(lock_path, "a+")  # noqa: SIM115 (kept open while the store is)
-    try:
-        import fcntl
-    except ImportError:  # no advisory locks (Windows): rely on the user
-        return f
-    try:
-        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        f.close()
-        raise BatchError(f"{db_path} is in use by another run (lock {lock_path})") from None
-    return f
+def _lock(db_path: Path) -> int:
+    """An exclusive ``flock`` on the database file itself; returns its descriptor.
+
+    Locking the database (not a lock file beside it) means that no file can be removed to let
+    a second run in. SQLite's own locks are ``fcntl`` byte-range locks, independent of
+    ``flock`` on Linux and macOS. The lock goes with the descriptor (and with the process).
+    """
+    while True:
+        try:
+            fd = os.open(db_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise BatchError(f"{db_path}: cannot open the trial store ({e.strerror or e})"
+                             ) from None
+        try:
+            import fcntl
+        except ImportError:  # no flock (Windows): rely on the user
+            return fd
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise BatchError(f"{db_path} is in use by another run; wait for it to finish or "
+                             "use another output folder") from None
+        try:  # the file may have been replaced between open and lock: lock what the path is
+            if os.stat(db_path).st_ino == os.fstat(fd).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
 
 
 def read_trials(directory: str | os.PathLike) -> pd.DataFrame:
     """The trials of an output folder: from ``trials.db`` when present (so a running or killed
-    batch can be reported), else from ``trials.csv``. Rows in plan order, the task's columns."""
+    batch can be reported), else from ``trials.csv``. Rows in plan order, the task's columns.
+
+    Raises:
+        FileNotFoundError: neither file is there.
+        BatchError: ``trials.db`` is not an intact trial store; ``trials.csv`` is not a table
+            of trials (the message names the file).
+    """
     import pandas as pd
 
     directory = Path(directory)
     db = directory / STORE_FILE
     if db.exists():
-        conn = sqlite3.connect(db, timeout=30.0)
+        if db.is_dir():
+            raise BatchError(f"{db}: is a folder, not a trial store")
+        conn = None
         try:
-            meta = {k: json.loads(v) for k, v in conn.execute("SELECT name, value FROM meta")}
-            store = TrialStore(conn, db, meta["columns"])
-            df = store.to_dataframe()
-            if len(df) or not (directory / TRIALS_CSV).exists():
-                return df
+            conn = sqlite3.connect(db, timeout=30.0)
+            store = TrialStore(conn, db, [])
+            tables = store._tables()
+            if tables:
+                store._check_intact(tables)
+                store.columns = list(store.meta()["columns"])
+                df = store.to_dataframe()
+                if len(df) or not (directory / TRIALS_CSV).exists():
+                    return df
         except sqlite3.DatabaseError as e:
-            raise BatchError(f"{db}: not a trial store ({e})") from e
+            raise BatchError(f"{db}: not a trial store ({e})") from None
         finally:
-            conn.close()
+            if conn is not None:
+                conn.close()
     csv = directory / TRIALS_CSV
     if not csv.exists():
         raise FileNotFoundError(f"{directory}: no {STORE_FILE} or {TRIALS_CSV}")
-    return pd.read_csv(csv)
+    try:
+        table = pd.read_csv(csv)
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise BatchError(f"{csv}: not a table of trials ({' '.join(str(e).split())[:200]})"
+                         ) from None
+    missing = [c for c in ("domain", "sampling", "ip_method", "success") if c not in table]
+    if missing:
+        raise BatchError(f"{csv}: not a table of trials (no column {', '.join(missing)})")
+    return table
 
 
 def plan_status(directory: str | os.PathLike) -> tuple[int, int] | None:
     """``(finished, planned)`` trials of the batch stored in ``directory`` (None: no store)."""
     db = Path(directory) / STORE_FILE
-    if not db.exists():
+    if not db.is_file():
         return None
-    conn = sqlite3.connect(db, timeout=30.0)
+    try:
+        conn = sqlite3.connect(db, timeout=30.0)
+    except sqlite3.DatabaseError:
+        return None
     try:
         planned = conn.execute("SELECT COUNT(*) FROM plan").fetchone()[0]
         finished = conn.execute("SELECT COUNT(*) FROM trials t JOIN plan p "
@@ -1048,6 +1149,11 @@ def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
     """
     if time_budget_s is not None and not time_budget_s > 0:
         raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s}")
+    from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS
+
+    if len(keys) > MAX_PLANNED_TRIALS:
+        raise BatchError(f"{len(keys)} planned trials, more than one batch holds "
+                         f"({MAX_PLANNED_TRIALS}); split the study into several batches")
     ids = [key_id(k) for k in keys]
     store.set_plan(ids)
     finished = store.finished_ids()
@@ -1063,6 +1169,8 @@ def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
     def on_result(result: TrialResult) -> None:
         try:
             store.record(result)
+        except BatchError:  # the store cannot be written (disk full): stop, trials are kept
+            raise
         except (TypeError, ValueError) as e:  # a row that JSON cannot hold: the trial's error
             result = _engine_result(task, result.key_id, result.key, "error",
                                     f"its row cannot be stored ({_describe(e)})",

@@ -69,6 +69,23 @@ def _check_number(name: str, value, *, lowest: float = 0.0, strict: bool = False
                           f"{lowest:g}, got {value!r}")
 
 
+def _check_finite_fields(config, prefix: str = "") -> None:
+    """Every float field (nested dataclasses, lists included) must be a finite number.
+
+    YAML reads ``.inf`` and ``.nan`` as floats; a flag would refuse them, so the file must too.
+    """
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        name = f"{prefix}{f.name}"
+        values = value if isinstance(value, (list, tuple)) else [value]
+        for k, v in enumerate(values):
+            where = name if values is not value else f"{name}[{k}]"
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{where} must be a finite number, got {v!r}")
+            if dataclasses.is_dataclass(v) and not isinstance(v, type):
+                _check_finite_fields(v, prefix=f"{where}.")
+
+
 @dataclasses.dataclass
 class EvaluationConfig:
     """Fields every domain's batch evaluation shares (a domain's config adds ``planner``,
@@ -121,9 +138,27 @@ class EvaluationConfig:
 
     def validate(self) -> None:
         """Raises ConfigError naming the first invalid field."""
+        from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS, planned_trials
+
         _check_int("trials", self.trials, 1)
         _check_list("samplings", self.samplings, SAMPLINGS)
         _check_list("ip_methods", self.ip_methods, IP_METHODS)
+        for name in ("samplings", "ip_methods", "participants", "obstacles"):
+            values = list(getattr(self, name, []))
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{name}: {values} names a value twice")
+        # The plan must fit before anything is built (participants found later are checked
+        # again when the trial keys are made).
+        obstacles = getattr(self, "obstacles", ["no"])
+        participants = len(self.participants) or (1 if self.demos else
+                                                  max(1, self.synthetic_participants))
+        n = planned_trials(participants=participants, samplings=len(self.samplings),
+                           ip_methods=len(self.ip_methods), trials=self.trials,
+                           obstacles=max(1, len(obstacles)))
+        if n > MAX_PLANNED_TRIALS:
+            raise ConfigError(f"trials: {self.trials} per condition make at least {n} planned "
+                              f"trials, more than one batch holds ({MAX_PLANNED_TRIALS}); "
+                              "split the study into batches (by participant or seed)")
         _check_int("seed", self.seed, 0)
         if self.synthetic_seed is not None:
             _check_int("synthetic_seed", self.synthetic_seed, 0)
@@ -147,6 +182,7 @@ class EvaluationConfig:
                 check()
             except ValueError as e:
                 raise ConfigError(f"{name}: {e}") from None
+        _check_finite_fields(self)
         if not str(self.out).strip():
             raise ConfigError("out: give an output folder")
 

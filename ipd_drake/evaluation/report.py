@@ -355,8 +355,7 @@ def plot_success_rates(summary: pd.DataFrame, path: Path, *,
     ax.set_ylabel("success rate (%)")
     ax.set_title(title or "Success rate per condition")
     ax.legend(loc="lower right", fontsize=8)
-    fig.savefig(path)
-    return path
+    return atomic.save_figure(fig, path)
 
 
 def plot_distribution(df: pd.DataFrame, summary: pd.DataFrame, column: str, path: Path, *,
@@ -397,8 +396,7 @@ def plot_distribution(df: pd.DataFrame, summary: pd.DataFrame, column: str, path
     ax.set_title(title)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8)
-    fig.savefig(path)
-    return path
+    return atomic.save_figure(fig, path)
 
 
 # ----------------------------------------------------------------------------- the report
@@ -419,10 +417,14 @@ def write_report(directory: str | os.PathLike, *, out_dir: str | os.PathLike | N
 
     Raises:
         FileNotFoundError: No trials in ``directory``.
+        ValueError: ``directory`` holds no trial store or table of trials (names the file), or
+            ``out_dir`` cannot be written.
+        ipd_drake.atomic.OutputError: a file could not be written (e.g. the disk is full); the
+            files written before it are complete, the others unchanged.
     """
     directory = Path(directory)
-    out = Path(out_dir) if out_dir is not None else directory
-    out.mkdir(parents=True, exist_ok=True)
+    out = (atomic.output_folder(out_dir, flag="--out") if out_dir is not None
+           else atomic.output_folder(directory, flag="DIR"))
     trials = _prepare(batch.read_trials(directory))
     status = batch.plan_status(directory)
     domains = sorted(trials["domain"].astype(str).unique()) or ["(none)"]

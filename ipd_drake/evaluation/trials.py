@@ -58,11 +58,31 @@ class TrialKey:
         return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 
+#: The most trials one batch may plan: its keys are held in memory and in the store's plan
+#: (about 1 kB each); a larger study is split into batches (by participant or seed).
+MAX_PLANNED_TRIALS = 1_000_000
+
+
+def planned_trials(*, participants: int, samplings: int, ip_methods: int, trials: int,
+                   obstacles: int = 1) -> int:
+    """How many trials a batch plans (without building it)."""
+    return participants * obstacles * samplings * ip_methods * trials
+
+
 def trial_keys(domain: str, participants: Sequence[str], *, samplings: Sequence[str],
                ip_methods: Sequence[str], trials: int,
                obstacles: Sequence[str] = ("no",)) -> list[TrialKey]:
     """Every trial of a batch, in the export order (participant, obstacle, sampling, method,
-    trial)."""
+    trial).
+
+    Raises:
+        ValueError: more than :data:`MAX_PLANNED_TRIALS` trials (checked before building).
+    """
+    n = planned_trials(participants=len(participants), samplings=len(samplings),
+                       ip_methods=len(ip_methods), trials=trials, obstacles=len(obstacles))
+    if n > MAX_PLANNED_TRIALS:
+        raise ValueError(f"trials: {n} planned trials ({trials} per condition), more than one "
+                         f"batch holds ({MAX_PLANNED_TRIALS}); split the study into batches")
     return [TrialKey(domain, p, s, m, o, t) for p in participants for o in obstacles
             for s in samplings for m in ip_methods for t in range(trials)]
 

@@ -29,6 +29,7 @@ import gzip
 import json
 import math
 import os
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -165,16 +166,42 @@ def _open_text(path: Path, mode: str):
 
 
 def read_json(path: str | os.PathLike) -> Any:
-    """Reads a .json or .json.gz file; raises DemonstrationFormatError naming the file."""
+    """Reads a .json or .json.gz file; raises DemonstrationFormatError naming the file.
+
+    Valid but extreme JSON is an error too: arrays or objects nested deeper than Python's
+    recursion allows, integers longer than Python converts (4300 digits). Integers beyond the
+    range of a float stay ints here; the importers refuse them where a number is expected
+    (:func:`finite_float`).
+    """
     path = Path(path)
     try:
         with _open_text(path, "r") as f:
             return json.load(f)
     except json.JSONDecodeError as e:
         raise DemonstrationFormatError(path, f"invalid JSON at line {e.lineno} column {e.colno}: "
-                                       f"{e.msg}") from e
-    except (OSError, EOFError, UnicodeDecodeError) as e:
-        raise DemonstrationFormatError(path, f"cannot read file: {e}") from e
+                                       f"{e.msg}") from None
+    except RecursionError:
+        raise DemonstrationFormatError(path, "JSON nested too deeply (arrays or objects inside "
+                                       "each other beyond any demonstration's depth)") from None
+    except UnicodeDecodeError as e:
+        raise DemonstrationFormatError(path, f"not UTF-8 text ({e.reason} at byte {e.start})"
+                                       ) from None
+    except ValueError as e:  # e.g. an integer past the 4300-digit conversion limit
+        raise DemonstrationFormatError(path, f"unreadable JSON value: {e}") from None
+    except (OSError, EOFError, zlib.error) as e:
+        raise DemonstrationFormatError(path, f"cannot read file: {e}") from None
+
+
+def finite_float(value: Any) -> float | None:
+    """``value`` as a float when it is a JSON number (not a boolean) with a finite float value;
+    else None (strings, booleans, NaN, infinities, integers beyond the float range)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        f = float(value)
+    except OverflowError:
+        return None
+    return f if math.isfinite(f) else None
 
 
 def demonstration_to_dict(demo: Demonstration) -> dict[str, Any]:
@@ -205,6 +232,13 @@ def _field(obj: dict, name: str, types, file, *, required: bool = True, default=
     return value
 
 
+def describe_value(value: Any) -> str:
+    """A value for a message, long numbers abbreviated (a 401-digit integer is not printed)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        return f"an integer of {len(str(abs(value)))} digits"
+    return repr(value)[:40]
+
+
 def _type_names(types) -> str:
     types = types if isinstance(types, tuple) else (types,)
     return " or ".join(t.__name__ for t in types)
@@ -221,7 +255,8 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
     version = _field(data, "schema_version", int, file)
     if version != SCHEMA_VERSION:
         raise DemonstrationFormatError(
-            file, f"unsupported schema version {version} (this ipd_drake reads {SCHEMA_VERSION})",
+            file, f"unsupported schema version {describe_value(version)} (this ipd_drake reads "
+            f"{SCHEMA_VERSION})",
             field="schema_version")
     domain = _field(data, "domain", str, file)
     participant = _field(data, "participant", str, file, required=False, default="")
@@ -236,7 +271,12 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
         if not isinstance(t, (int, float)) or isinstance(t, bool):
             raise DemonstrationFormatError(file, f"expected a number, got {type(t).__name__}",
                                            row=i, field="times")
-        times[i] = float(t)
+        value = finite_float(t)
+        if value is None:
+            raise DemonstrationFormatError(
+                file, f"time is not a finite number ({describe_value(t)})", row=i,
+                field="times")
+        times[i] = value
     nq = None
     q = []
     for i, row in enumerate(q_raw):
@@ -249,7 +289,13 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
         if len(row) != nq or nq == 0:
             raise DemonstrationFormatError(
                 file, f"expected {nq} values, got {len(row)}", row=i, field="configurations")
-        q.append(row)
+        values = [finite_float(v) for v in row]
+        if None in values:
+            bad = row[values.index(None)]
+            raise DemonstrationFormatError(
+                file, "configuration has a value that is not a finite number "
+                f"({describe_value(bad)})", row=i, field="configurations")
+        q.append(values)
     active = []
     for i, ids in enumerate(active_raw):
         if not isinstance(ids, list) or not all(
@@ -285,5 +331,5 @@ def load_demonstration(path: str | os.PathLike) -> Demonstration:
 
 
 def is_finite_number(value: Any) -> bool:
-    return (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value))
+    """True for a JSON number (not a boolean) with a finite float value."""
+    return finite_float(value) is not None

@@ -24,14 +24,19 @@ the row (index in the original file) and the field (e.g. ``robot.x``,
 from __future__ import annotations
 
 import logging
-import math
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ipd_drake.lfd.demonstrations import Demonstration, DemonstrationFormatError, read_json
+from ipd_drake.lfd.demonstrations import (
+    Demonstration,
+    DemonstrationFormatError,
+    describe_value,
+    finite_float,
+    read_json,
+)
 from ipd_drake.lfd.importers.discovery import participant_from_folder
 from ipd_drake.manifolds.constraints import wrap_angle
 
@@ -132,12 +137,13 @@ def planar_from_published_records(records: Any, *, file: str | os.PathLike | Non
             v = robot[name]
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise DemonstrationFormatError(
-                    file, f"expected a number, got {_json_type_name(v)} {v!r}", row=i,
+                    file, f"expected a number, got {_json_type_name(v)} {describe_value(v)}", row=i,
                     field=f"robot.{name}")
-            if not math.isfinite(v):
-                raise DemonstrationFormatError(file, f"not a finite number ({v!r})", row=i,
-                                               field=f"robot.{name}")
-            values.append(float(v))
+            value = finite_float(v)
+            if value is None:
+                raise DemonstrationFormatError(file, f"not a finite number ({describe_value(v)})",
+                                               row=i, field=f"robot.{name}")
+            values.append(value)
         times[i] = values[0]
         screen[i] = values[1:]
         applied = record.get("applied_constraints")
@@ -162,8 +168,8 @@ def planar_from_published_records(records: Any, *, file: str | os.PathLike | Non
             flag = applied[name]
             if not isinstance(flag, bool):
                 raise DemonstrationFormatError(
-                    file, f"expected true or false, got {_json_type_name(flag)} {flag!r}", row=i,
-                    field=f"applied_constraints.{name}")
+                    file, f"expected true or false, got {_json_type_name(flag)} "
+                    f"{describe_value(flag)}", row=i, field=f"applied_constraints.{name}")
             if flag:
                 active.append(constraint_id)
         flags.append(tuple(active))

@@ -29,7 +29,6 @@ right_hand's): pass that offset as ``p_EP`` (:func:`estimate_recorded_point_offs
 from __future__ import annotations
 
 import logging
-import math
 import os
 from pathlib import Path
 from typing import Any
@@ -38,7 +37,13 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 
-from ipd_drake.lfd.demonstrations import Demonstration, DemonstrationFormatError, read_json
+from ipd_drake.lfd.demonstrations import (
+    Demonstration,
+    DemonstrationFormatError,
+    describe_value,
+    finite_float,
+    read_json,
+)
 from ipd_drake.lfd.importers.discovery import participant_from_folder
 
 _logger = logging.getLogger(__name__)
@@ -59,14 +64,18 @@ def _number_list(file, row: int, field: str, value: Any, size: int) -> list[floa
     if len(value) != size:
         raise DemonstrationFormatError(
             file, f"expected {size} values, got {len(value)}", row=row, field=field)
+    out = []
     for v in value:
         if not _is_number(v):
             raise DemonstrationFormatError(
-                file, f"expected numbers, got {type(v).__name__} {v!r}", row=row, field=field)
-        if not math.isfinite(v):
-            raise DemonstrationFormatError(file, f"value is not finite ({v!r})", row=row,
-                                           field=field)
-    return [float(v) for v in value]
+                file, f"expected numbers, got {type(v).__name__} {describe_value(v)}", row=row,
+                field=field)
+        f = finite_float(v)
+        if f is None:
+            raise DemonstrationFormatError(file, f"value is not finite ({describe_value(v)})",
+                                           row=row, field=field)
+        out.append(f)
+    return out
 
 
 def _parse_tick(file, row: int, tick: Any):
@@ -79,8 +88,8 @@ def _parse_tick(file, row: int, tick: Any):
     if not _is_number(t):
         raise DemonstrationFormatError(file, f"expected a number, got {type(t).__name__}",
                                        row=row, field="time")
-    if not math.isfinite(t):
-        raise DemonstrationFormatError(file, f"time is not finite ({t!r})", row=row,
+    if finite_float(t) is None:
+        raise DemonstrationFormatError(file, f"time is not finite ({describe_value(t)})", row=row,
                                        field="time")
     robot = tick.get("robot")
     if not isinstance(robot, dict):
@@ -99,9 +108,10 @@ def _parse_tick(file, row: int, tick: Any):
     ids = tick["applied_constraints"]
     if not isinstance(ids, list) or not all(
             isinstance(v, int) and not isinstance(v, bool) for v in ids):
-        raise DemonstrationFormatError(file, f"expected a list of integer constraint ids, got "
-                                       f"{ids!r}", row=row, field="applied_constraints")
-    return float(t), values["joint_angle"], values["position"], values["orientation"], \
+        raise DemonstrationFormatError(
+            file, f"expected a list of integer constraint ids, got {describe_value(ids)}",
+            row=row, field="applied_constraints")
+    return finite_float(t), values["joint_angle"], values["position"], values["orientation"], \
         tuple(sorted(set(ids)))
 
 
