@@ -155,6 +155,9 @@ def add_evaluate_arguments(parser: argparse.ArgumentParser, defaults, *,
     g.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the trials on this Dask scheduler's workers instead (needs "
                         "ipd_drake[dask]; start workers with --nthreads 1)")
+    g.add_argument("--scheduler-timeout", type=positive_float, default=30.0, metavar="S",
+                   help="how long to wait for the Dask scheduler to answer and for a worker to "
+                        "join it (30)")
     g.add_argument("--resume", action="store_true",
                    help="continue the batch stored in --out: skip its finished trials")
     g.add_argument("--overwrite", action="store_true",
@@ -241,7 +244,8 @@ def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str
                                     scheduler=args.scheduler, resume=args.resume,
                                     overwrite=args.overwrite,
                                     time_budget_s=config.trial_time_budget_s,
-                                    progress=progress)
+                                    progress=progress,
+                                    scheduler_timeout_s=args.scheduler_timeout)
     except KeyboardInterrupt:
         print(f"interrupted: the finished trials are in {out / batch.STORE_FILE}; run the same "
               "command with --resume to continue", file=sys.stderr)

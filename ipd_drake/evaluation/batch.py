@@ -920,6 +920,69 @@ def _dask_trial(token: str, kid: str, key: Any) -> tuple:
     return ("done", worker, row, time.perf_counter() - t0)
 
 
+#: Schemes of the Dask scheduler addresses the batch engine accepts.
+DASK_SCHEMES = ("tcp", "tls")
+
+
+def parse_scheduler_address(address: str, *, flag: str = "--scheduler") -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a ``tcp://HOST:PORT`` (or ``tls://``) scheduler address.
+
+    Raises:
+        BatchError: anything else, at once (Dask itself would block for a minute on some
+            malformed addresses before failing).
+    """
+    import ipaddress
+
+    text = str(address).strip()
+    usage = f"{flag} {address!r}: expected tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+    scheme, sep, rest = text.partition("://")
+    if not sep or scheme not in DASK_SCHEMES:
+        raise BatchError(f"{usage}; the scheme must be one of {', '.join(DASK_SCHEMES)}")
+    if rest.startswith("["):  # [IPv6]:port
+        host, bracket, tail = rest[1:].partition("]")
+        if not bracket or not tail.startswith(":"):
+            raise BatchError(usage)
+        port_text = tail[1:]
+    else:
+        host, colon, port_text = rest.rpartition(":")
+        if not colon or ":" in host:
+            raise BatchError(usage)
+    if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise BatchError(f"{usage}; the port must be a number in 1-65535")
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        if not all(part and (part.replace("-", "").isalnum()) for part in host.split(".")):
+            raise BatchError(f"{usage}; {host!r} is not a host name or IP address") from None
+    return scheme, host, int(port_text)
+
+
+def is_local_host(host: str) -> bool:
+    """True for this machine's loopback addresses (``localhost``, 127.0.0.0/8, ``::1``)."""
+    import ipaddress
+
+    if host.lower() in ("localhost", "localhost.localdomain"):
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _client_of_failed_constructor(exc: BaseException):
+    """The half-built ``distributed.Client`` in a constructor's traceback, if any (to close it
+    with a short timeout: left to its ``__del__``, it blocks for twice the connect timeout)."""
+    from distributed import Client
+
+    tb = exc.__traceback__
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if isinstance(candidate, Client):
+            return candidate
+        tb = tb.tb_next
+    return None
+
+
 class DaskExecutor:
     """Trials on a Dask ``distributed`` cluster; the client (this process) is the only writer.
 
@@ -928,6 +991,12 @@ class DaskExecutor:
     as many trials are in flight as the cluster has threads, so a trial's time budget counts
     from its submission. Start workers with one thread each (``dask worker ADDRESS --nthreads
     1 --nworkers N``): trials are CPU-bound Python.
+
+    Every wait is bounded by ``timeout_s``: the address is checked at once, a port where
+    nothing listens is reported at once, a scheduler that does not answer or has no worker
+    for ``timeout_s`` ends the batch with a :class:`BatchError` (finished trials are kept). A
+    scheduler that is not on this machine gets a warning: trials and demonstrations travel to
+    it unencrypted over ``tcp://``.
 
     Isolation: an exception is an ``error`` row. A trial that kills its worker is retried by
     the scheduler on other workers up to its ``allowed-failures`` setting (default 3), then
@@ -939,30 +1008,66 @@ class DaskExecutor:
     def __init__(self, scheduler: Any, *, connect_timeout_s: float = 30.0):
         """Args:
             scheduler: A scheduler address (``tcp://HOST:PORT``) or a ``distributed.Client``.
-            connect_timeout_s: How long to wait for the scheduler (s).
+            connect_timeout_s: How long to wait for the scheduler to answer, and for a worker
+                to join it when it has none (s).
+
+        Raises:
+            BatchError: a malformed address.
         """
+        if not connect_timeout_s > 0:
+            raise ValueError(f"connect_timeout_s must be > 0, got {connect_timeout_s}")
         self.scheduler = scheduler
-        self.connect_timeout_s = connect_timeout_s
+        self.connect_timeout_s = float(connect_timeout_s)
         self.name = f"Dask scheduler {scheduler}" if isinstance(scheduler, str) else "Dask"
+        self._address = None
+        if isinstance(scheduler, str):
+            self._address = parse_scheduler_address(scheduler)
+
+    def _connect(self):
+        """A Client of the scheduler, or a BatchError saying what is wrong (bounded wait)."""
+        import socket
+
+        from distributed import Client
+
+        scheme, host, port = self._address
+        where = f"--scheduler {self.scheduler}"
+        if not is_local_host(host):
+            _logger.warning(f"the Dask scheduler {self.scheduler} is not on this machine: "
+                            "trials and demonstrations travel to it unencrypted"
+                            + (" (tls:// encrypts them)" if scheme == "tcp" else ""))
+        try:  # a plain TCP probe answers at once where nothing listens
+            with socket.create_connection((host, port), timeout=self.connect_timeout_s):
+                pass
+        except ConnectionRefusedError:
+            raise BatchError(f"{where}: nothing listens there (connection refused); start a "
+                             "scheduler (dask scheduler --host HOST --port PORT) or fix the "
+                             "address") from None
+        except TimeoutError:
+            raise BatchError(f"{where}: no answer within {self.connect_timeout_s:g} s "
+                             "(--scheduler-timeout)") from None
+        except OSError as e:
+            raise BatchError(f"{where}: cannot connect ({e.strerror or e})") from None
+        try:
+            return Client(self.scheduler, timeout=self.connect_timeout_s, set_as_default=False)
+        except Exception as e:  # noqa: BLE001  (distributed raises many kinds here)
+            client = _client_of_failed_constructor(e)
+            if client is not None:
+                with contextlib.suppress(Exception):
+                    client.close(timeout=2)
+            raise BatchError(f"{where}: not a Dask scheduler, or it did not answer within "
+                             f"{self.connect_timeout_s:g} s ({_describe(e)})") from None
 
     def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
             time_budget_s: float | None = None) -> None:
         if not trials:
             return
         try:
-            from distributed import Client
+            import distributed  # noqa: F401
         except ImportError as e:
             raise BatchError("the Dask backend needs the 'distributed' package: "
                              "pip install 'ipd_drake[dask]'") from e
         own = isinstance(self.scheduler, str)
-        if own:
-            try:
-                client = Client(self.scheduler, timeout=self.connect_timeout_s,
-                                set_as_default=False)
-            except OSError as e:
-                raise BatchError(f"cannot reach the Dask scheduler {self.scheduler}: {e}") from e
-        else:
-            client = self.scheduler
+        client = self._connect() if own else self.scheduler
         token = uuid.uuid4().hex
         task_bytes = pickle.dumps(task)
         try:
@@ -974,22 +1079,30 @@ class DaskExecutor:
             except Exception as e:  # the cluster may be gone already
                 _logger.debug(f"Dask cleanup: {e}")
             if own:
-                client.close()
+                with contextlib.suppress(Exception):
+                    client.close(timeout=self.connect_timeout_s)
 
     def _loop(self, client, task, token, task_bytes, trials, on_result, time_budget_s):
         pending = deque(trials)
         in_flight: dict[Any, tuple[str, Any, float]] = {}
         # Futures put themselves here when done (callbacks run on the client's thread).
         finished: queue.SimpleQueue = queue.SimpleQueue()
-        waited_for_workers = 0.0
+        no_workers_since = None
         while pending or in_flight:
             capacity = sum(client.nthreads().values())
             if capacity == 0 and not in_flight:
-                if waited_for_workers == 0.0:
+                now = time.monotonic()
+                if no_workers_since is None:
+                    no_workers_since = now
                     _logger.info("waiting for Dask workers to join the scheduler")
-                time.sleep(0.5)
-                waited_for_workers += 0.5
+                elif now - no_workers_since > self.connect_timeout_s:
+                    raise BatchError(
+                        f"--scheduler {self.scheduler}: no Dask worker joined the scheduler "
+                        f"within {self.connect_timeout_s:g} s (--scheduler-timeout); start "
+                        "workers with: dask worker ADDRESS --nthreads 1")
+                time.sleep(min(0.5, self.connect_timeout_s / 4))
                 continue
+            no_workers_since = None
             while pending and len(in_flight) < max(1, capacity):
                 kid, key = pending.popleft()
                 future = client.submit(_dask_trial, token, kid, key, pure=False)
@@ -1081,18 +1194,20 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def make_executor(*, workers: int | None = None, scheduler: str | None = None) -> Executor:
+def make_executor(*, workers: int | None = None, scheduler: str | None = None,
+                  scheduler_timeout_s: float = 30.0) -> Executor:
     """The executor for ``--workers K`` / ``--scheduler ADDRESS``.
 
     Args:
         workers: Local worker processes (None: one per available CPU; 0: in-process).
         scheduler: A Dask scheduler address; excludes ``workers``.
+        scheduler_timeout_s: How long to wait for the scheduler and for its first worker (s).
     """
-    if scheduler:
+    if scheduler is not None:
         if workers is not None:
             raise ValueError("--workers and --scheduler exclude each other (Dask workers are "
                              "started on the cluster)")
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, connect_timeout_s=scheduler_timeout_s)
     if workers is None:
         workers = default_workers()
     if workers < 0:
@@ -1193,7 +1308,8 @@ def evaluate(task: BatchTask, keys: Sequence[Hashable], *,
              out_dir: str | os.PathLike | None, workers: int | None = None,
              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
              time_budget_s: float | None = None, progress: ProgressFn | None = None,
-             executor: Executor | None = None) -> BatchResult:
+             executor: Executor | None = None,
+             scheduler_timeout_s: float = 30.0) -> BatchResult:
     """Opens the store in ``out_dir``, runs the batch, exports ``trials.csv``.
 
     Args:
@@ -1203,12 +1319,14 @@ def evaluate(task: BatchTask, keys: Sequence[Hashable], *,
         resume: Continue the batch stored in ``out_dir`` (skip its finished trials).
         overwrite: Discard a batch stored in ``out_dir``.
         executor: An executor to use instead of ``workers`` / ``scheduler``.
+        scheduler_timeout_s: as for :func:`make_executor`.
 
     Raises:
         BatchError: see :meth:`TrialStore.open`; the per-worker setup failed.
     """
     if executor is None:
-        executor = make_executor(workers=workers, scheduler=scheduler)
+        executor = make_executor(workers=workers, scheduler=scheduler,
+                                 scheduler_timeout_s=scheduler_timeout_s)
     db = Path(out_dir) / STORE_FILE if out_dir is not None else None
     with TrialStore.open(db, fingerprint=task.fingerprint(), columns=task.columns,
                          resume=resume, overwrite=overwrite) as store:

@@ -251,8 +251,15 @@ def load_domain1_demonstrations(task: str, path: str | os.PathLike | None = None
     """
     task = normalize_task(task)
     if path is not None and str(path) != "":
-        return load_demonstrations(path, domain=DOMAIN_NAME, published_format=PUBLISHED_FORMAT)
-    return generate_sawyer_pose_demonstrations(task, rng=np.random.default_rng(seed))
+        demos = load_demonstrations(path, domain=DOMAIN_NAME, published_format=PUBLISHED_FORMAT)
+    else:
+        demos = generate_sawyer_pose_demonstrations(task, rng=np.random.default_rng(seed))
+    # The domain's one validation, as in ``demos inspect``: refused here, at load time.
+    from ipd_drake import domains
+    from ipd_drake.lfd.validation import check_demonstrations
+
+    check_demonstrations(demos, domains.get(DOMAIN_NAME).rules())
+    return demos
 
 
 # --------------------------------------------------------------------------- the study

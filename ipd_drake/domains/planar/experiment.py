@@ -232,8 +232,16 @@ def load_planar_participants(config: EvaluationConfig) -> dict[str, list[Demonst
                                   published_format=PUBLISHED_FORMAT)
     else:
         found = synthetic_participants(config)
-    return select_participants(found, config.participants,
-                               source=config.demos or "synthetic demonstrations")
+    selected = select_participants(found, config.participants,
+                                   source=config.demos or "synthetic demonstrations")
+    # The domain's one validation, as in ``demos inspect``: refused here, at load time.
+    from ipd_drake import domains
+    from ipd_drake.lfd.validation import check_demonstrations
+
+    rules = domains.get(DOMAIN_NAME).rules()
+    for demos in selected.values():
+        check_demonstrations(demos, rules)
+    return selected
 
 
 @dataclasses.dataclass
