@@ -8,15 +8,14 @@ configs refer to them only through ``package://ipd_drake_models/...`` URLs, neve
 Nothing here touches the network: the models reference no other package, and
 :func:`configure_parser` only adds a local package.xml.
 
-Installation note: the package is meant to be installed editable (``pip install -e .``), so the
-models folder is found relative to this file. A regular (non-editable) install does not ship
-``models/``: it would have to be added as package data (or the folder pointed to with the
-``IPD_DRAKE_MODELS_DIR`` environment variable); until then :func:`models_dir` raises a
-:class:`FileNotFoundError` that says so.
+Installs: the wheel ships ``models/`` as the data-only package ``ipd_drake_models`` (see
+setup.py), installed beside ``ipd_drake``; a checkout (editable install, or ``PYTHONPATH``) has
+it as ``models/`` next to the package folder. ``IPD_DRAKE_MODELS_DIR`` overrides both.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import os
 from pathlib import Path
@@ -31,31 +30,54 @@ PACKAGE_URL_PREFIX = f"package://{PACKAGE_NAME}/"
 MODELS_DIR_ENV = "IPD_DRAKE_MODELS_DIR"
 
 
+def _is_models_folder(path: Path) -> bool:
+    """True when ``path/package.xml`` describes the ``ipd_drake_models`` package."""
+    xml = path / "package.xml"
+    try:
+        return xml.is_file() and f"<name>{PACKAGE_NAME}</name>" in xml.read_text("utf-8")
+    except (OSError, UnicodeDecodeError):
+        return False
+
+
+def _candidates() -> list[tuple[Path, str]]:
+    here = Path(__file__).resolve().parent.parent
+    found = [(here / PACKAGE_NAME, f"the installed {PACKAGE_NAME} package"),
+             (here / "models", "the models/ folder of the checkout")]
+    spec = importlib.util.find_spec(PACKAGE_NAME)  # e.g. an editable install's mapping
+    for location in (spec.submodule_search_locations or []) if spec is not None else []:
+        found.append((Path(location), f"the {PACKAGE_NAME} package"))
+    return found
+
+
 def models_dir() -> Path:
     """The folder holding ``package.xml`` of ``ipd_drake_models``.
 
     Returns:
-        ``$IPD_DRAKE_MODELS_DIR`` when set, else ``<repo>/models`` (the folder next to the
-        ``ipd_drake`` package folder).
+        ``$IPD_DRAKE_MODELS_DIR`` when set, else the installed ``ipd_drake_models`` package
+        beside ``ipd_drake`` (a wheel), else ``models/`` next to the package folder (a
+        checkout, an editable install).
 
     Raises:
-        FileNotFoundError: no ``package.xml`` there (e.g. a non-editable install, which does not
-            ship the models folder).
+        FileNotFoundError: none of them holds the package.xml of ``ipd_drake_models``.
     """
     override = os.environ.get(MODELS_DIR_ENV)
     if override:
         path = Path(override).expanduser().resolve()
-        source = f"${MODELS_DIR_ENV}"
-    else:
-        path = Path(__file__).resolve().parent.parent / "models"
-        source = "the folder next to the ipd_drake package"
-    if not (path / "package.xml").is_file():
-        raise FileNotFoundError(
-            f"ipd_drake models not found: no package.xml in {path} ({source}). The models/ folder "
-            f"sits at the repository root and is only found from an editable install "
-            f"(pip install -e .); for another kind of install ship models/ as package data or "
-            f"set {MODELS_DIR_ENV} to the models folder.")
-    return path
+        if not _is_models_folder(path):
+            raise FileNotFoundError(
+                f"ipd_drake models not found: ${MODELS_DIR_ENV} is {override!r}, which holds no "
+                f"package.xml of {PACKAGE_NAME}; point it at the models folder or unset it")
+        return path
+    candidates = _candidates()
+    for path, _ in candidates:
+        if _is_models_folder(path):
+            return path.resolve()
+    looked = "; ".join(f"{path} ({what})" for path, what in candidates)
+    raise FileNotFoundError(
+        f"ipd_drake models not found: no package.xml of {PACKAGE_NAME} in {looked}. A wheel "
+        f"ships them as the {PACKAGE_NAME} package and a checkout has them in models/ (also "
+        f"from an editable install); reinstall ipd_drake, or set {MODELS_DIR_ENV} to the models "
+        f"folder.")
 
 
 def configure_parser(parser) -> None:

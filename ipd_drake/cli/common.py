@@ -205,10 +205,14 @@ def evaluation_config(args: argparse.Namespace, schema):
     try:
         config.validate()
     except ConfigError as e:  # name the flag (or the file) the bad value came from
-        field = str(e).split(" ", 1)[0].rstrip(":")
-        where = given.get(field) or args.config
-        if where:
-            raise ConfigError(f"{where}: {e}") from None
+        message = str(e)
+        field = message.split(" ", 1)[0].rstrip(":")
+        if field in given:
+            rest = message[len(field):]
+            raise ConfigError(given[field] + (rest if rest.startswith(":") else f":{rest}")
+                              ) from None
+        if args.config:
+            raise ConfigError(f"{args.config}: {message}") from None
         raise
     return config
 

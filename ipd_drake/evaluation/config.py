@@ -156,8 +156,8 @@ class EvaluationConfig:
                            ip_methods=len(self.ip_methods), trials=self.trials,
                            obstacles=max(1, len(obstacles)))
         if n > MAX_PLANNED_TRIALS:
-            raise ConfigError(f"trials: {self.trials} per condition make at least {n} planned "
-                              f"trials, more than one batch holds ({MAX_PLANNED_TRIALS}); "
+            raise ConfigError(f"trials: {self.trials} trials per condition make at least {n} "
+                              f"planned trials, more than one batch holds ({MAX_PLANNED_TRIALS}); "
                               "split the study into batches (by participant or seed)")
         _check_int("seed", self.seed, 0)
         if self.synthetic_seed is not None:
@@ -215,11 +215,15 @@ def load_config(schema, *, filename: str | os.PathLike | None = None, data: str 
         message = " ".join(str(e).split())
         hint = (' (YAML reads bare yes/no as booleans: write "yes" / "no" in quotes)'
                 if "bool" in message else "")
-        raise ConfigError(f"{where}: {schema.__name__}: {message[:300]}{hint}") from None
+        field = _failing_field(schema, text, defaults)
+        where_field = f"field '{field}'" if field else schema.__name__
+        raise ConfigError(f"{where}: {where_field}: {message[:300]}{hint}") from None
     except Exception as e:  # noqa: BLE001  (the YAML parser's own error classes)
         if type(e).__module__.startswith("yaml"):
             message = " ".join(str(e).split())
-            raise ConfigError(f"{where}: invalid YAML: {message[:300]}") from None
+            hint = (" (YAML tags such as !!python/... are not accepted; nothing was run)"
+                    if "!!python" in text else "")
+            raise ConfigError(f"{where}: invalid YAML: {message[:300]}{hint}") from None
         raise
     if hasattr(config, "validate"):
         try:
@@ -227,6 +231,40 @@ def load_config(schema, *, filename: str | os.PathLike | None = None, data: str 
         except ValueError as e:
             raise ConfigError(f"{where}: {e}") from None
     return config
+
+
+def _failing_field(schema, text: str, defaults) -> str | None:
+    """The dotted name of the first field whose value alone fails to load (for messages:
+    Drake's loader does not always say which field it was reading), or None."""
+    try:
+        import yaml
+
+        data = yaml.safe_load(text)
+    except Exception:  # noqa: BLE001  (any parser problem: no field to name)
+        return None
+
+    def loads(tree) -> bool:
+        try:
+            yaml_load_typed(schema=schema, data=yaml.safe_dump(tree), defaults=defaults)
+            return True
+        except Exception:  # noqa: BLE001
+            return False
+
+    def search(tree: dict, path: list[str]) -> str | None:
+        for key, value in tree.items():
+            def wrap(v, p=path, k=key):
+                for name in reversed([*p, k]):
+                    v = {name: v}
+                return v
+            if not loads(wrap(value)):
+                if isinstance(value, dict) and value:
+                    deeper = search(value, [*path, str(key)])
+                    if deeper:
+                        return deeper
+                return ".".join([*path, str(key)])
+        return None
+
+    return search(data, []) if isinstance(data, dict) else None
 
 
 def dump_config(config, path: str | os.PathLike) -> Path:

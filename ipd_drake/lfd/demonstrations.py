@@ -29,6 +29,7 @@ import gzip
 import json
 import math
 import os
+import sys
 import zlib
 from collections.abc import Sequence
 from pathlib import Path
@@ -155,7 +156,8 @@ def validate_arrays(times: np.ndarray, configurations: np.ndarray,
     if (dt <= 0).any():
         row = int(np.argmax(dt <= 0)) + 1
         raise DemonstrationFormatError(
-            file, f"time is not strictly increasing ({times[row - 1]!r} then {times[row]!r})",
+            file, f"time is not strictly increasing ({float(times[row - 1])!r} then "
+            f"{float(times[row])!r})",
             row=row, field="times")
 
 
@@ -187,7 +189,9 @@ def read_json(path: str | os.PathLike) -> Any:
         raise DemonstrationFormatError(path, f"not UTF-8 text ({e.reason} at byte {e.start})"
                                        ) from None
     except ValueError as e:  # e.g. an integer past the 4300-digit conversion limit
-        raise DemonstrationFormatError(path, f"unreadable JSON value: {e}") from None
+        reason = (f"an integer with more than {sys.get_int_max_str_digits()} digits"
+                  if "digits" in str(e) else f"unreadable JSON value: {e}")
+        raise DemonstrationFormatError(path, reason) from None
     except (OSError, EOFError, zlib.error) as e:
         raise DemonstrationFormatError(path, f"cannot read file: {e}") from None
 

@@ -66,7 +66,7 @@ def test_models_dir_and_find_resource():
 
 def test_models_dir_missing_gives_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv(resources.MODELS_DIR_ENV, str(tmp_path))
-    with pytest.raises(FileNotFoundError, match="editable install"):
+    with pytest.raises(FileNotFoundError, match="package.xml of ipd_drake_models"):
         resources.models_dir()
 
 

@@ -175,8 +175,8 @@ def planar_from_published_records(records: Any, *, file: str | os.PathLike | Non
         flags.append(tuple(active))
         if i > 0 and times[i] < times[i - 1]:
             raise DemonstrationFormatError(
-                file, f"time goes backwards ({times[i - 1]!r} s in row {i - 1}, then "
-                f"{times[i]!r} s)", row=i, field="robot.time")
+                file, f"time goes backwards ({float(times[i - 1])!r} s in row {i - 1}, then "
+                f"{float(times[i])!r} s)", row=i, field="robot.time")
 
     # Keep the first row of every run of equal timestamps.
     keep = np.ones(len(records), dtype=bool)
