@@ -62,7 +62,7 @@ def cmd_demos_inspect(args: argparse.Namespace) -> int:
             for file in files:
                 demo = load_demonstration_file(file, domain=entry.name,
                                                published_format=entry.published_format)
-                check_demonstration(demo, rules)
+                check_demonstration(demo, rules, file=file)
                 loaded.append((file, demo))
     inspection_domain = entry.inspection_domain()
     results = [inspect_demonstration(demo, inspection_domain, file=file,

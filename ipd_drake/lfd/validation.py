@@ -49,9 +49,17 @@ class DemonstrationRules:
     max_duration_s: float = 24 * 3600.0
 
 
-def check_demonstration(demo: Demonstration, rules: DemonstrationRules) -> None:
-    """Raises DemonstrationFormatError when ``demo`` breaks ``rules``; names file, row, field."""
-    file = demo.source_file or None
+def check_demonstration(demo: Demonstration, rules: DemonstrationRules, *,
+                        file=None) -> None:
+    """Raises DemonstrationFormatError when ``demo`` breaks ``rules``; names file, row, field.
+
+    Args:
+        demo: the demonstration.
+        rules: the domain's rules.
+        file: the file it was read from, for messages (default: its ``source_file``, which for
+            our own format is the stored provenance, not necessarily the file read).
+    """
+    file = file or demo.source_file or None
     if demo.domain != rules.domain:
         raise DemonstrationFormatError(file, f"a {demo.domain!r} demonstration, expected "
                                        f"{rules.domain!r}", field="domain")

@@ -878,6 +878,15 @@ def _(e):
     return Run([*PLANAR_EVAL, "--demos", path, "--out", e.out], [str(path), "domain"])
 
 
+@case("validation", "error-names-the-file-read-not-its-provenance")
+def _(e):
+    data = _copy(e.good.own_planar)
+    data["source_file"] = "/somewhere/else/original.json"
+    data["active_constraints"][3] = [5]
+    path = e.demos(data)
+    return Run([*PLANAR_EVAL, "--demos", path, "--out", e.out], [str(path), "[5]"])
+
+
 @case("validation", "unknown-participant")
 def _(e):
     return Run([*PLANAR_EVAL, "--demos", e.good.planar_dir, "--participants", "7", "--out",

@@ -250,15 +250,16 @@ def load_domain1_demonstrations(task: str, path: str | os.PathLike | None = None
     :func:`ipd_drake.domains.biased_sampling.synthetic.generate_sawyer_pose_demonstrations` with ``seed``.
     """
     task = normalize_task(task)
-    if path is not None and str(path) != "":
-        demos = load_demonstrations(path, domain=DOMAIN_NAME, published_format=PUBLISHED_FORMAT)
-    else:
-        demos = generate_sawyer_pose_demonstrations(task, rng=np.random.default_rng(seed))
     # The domain's one validation, as in ``demos inspect``: refused here, at load time.
     from ipd_drake import domains
     from ipd_drake.lfd.validation import check_demonstrations
 
-    check_demonstrations(demos, domains.get(DOMAIN_NAME).rules())
+    rules = domains.get(DOMAIN_NAME).rules()
+    if path is not None and str(path) != "":
+        return load_demonstrations(path, domain=DOMAIN_NAME, published_format=PUBLISHED_FORMAT,
+                                   rules=rules)
+    demos = generate_sawyer_pose_demonstrations(task, rng=np.random.default_rng(seed))
+    check_demonstrations(demos, rules)
     return demos
 
 

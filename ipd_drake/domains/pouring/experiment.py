@@ -265,21 +265,20 @@ def synthetic_participants(config: EvaluationConfig) -> dict[str, list[Demonstra
 
 def load_pouring_participants(config: EvaluationConfig) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant from config.demos (or the synthetic default)."""
-    if config.demos:
-        found = load_participants(config.demos, domain=DOMAIN_NAME,
-                                  published_format=PUBLISHED_FORMAT)
-    else:
-        found = synthetic_participants(config)
-    selected = select_participants(found, config.participants,
-                                   source=config.demos or "synthetic demonstrations")
     # The domain's one validation, as in ``demos inspect``: refused here, at load time.
     from ipd_drake import domains
     from ipd_drake.lfd.validation import check_demonstrations
 
     rules = domains.get(DOMAIN_NAME).rules()
-    for demos in selected.values():
-        check_demonstrations(demos, rules)
-    return selected
+    if config.demos:
+        found = load_participants(config.demos, domain=DOMAIN_NAME,
+                                  published_format=PUBLISHED_FORMAT, rules=rules)
+    else:
+        found = synthetic_participants(config)
+        for demos in found.values():
+            check_demonstrations(demos, rules)
+    return select_participants(found, config.participants,
+                               source=config.demos or "synthetic demonstrations")
 
 
 @dataclasses.dataclass

@@ -65,7 +65,22 @@ PUBLISHED_FORMATS: dict[str, Reader] = {
 
 def load_demonstration_file(path: str | os.PathLike, *, domain: str,
                             published_format: str | None = None,
-                            participant: str | None = None) -> Demonstration:
+                            participant: str | None = None, rules=None) -> Demonstration:
+    """Reads one file (see :func:`_read_demonstration_file`) and, with ``rules`` (a domain's
+    :class:`~ipd_drake.lfd.validation.DemonstrationRules`), checks it against them, naming
+    this file in the message."""
+    demo = _read_demonstration_file(path, domain=domain, published_format=published_format,
+                                    participant=participant)
+    if rules is not None:
+        from ipd_drake.lfd.validation import check_demonstration
+
+        check_demonstration(demo, rules, file=path)
+    return demo
+
+
+def _read_demonstration_file(path: str | os.PathLike, *, domain: str,
+                             published_format: str | None = None,
+                             participant: str | None = None) -> Demonstration:
     """Reads one file in our own format or in a published format.
 
     Our format is recognised by a ``"schema"`` key at the top level; its ``domain`` must match.
@@ -114,7 +129,7 @@ def load_demonstration_file(path: str | os.PathLike, *, domain: str,
 
 def load_demonstrations(path: str | os.PathLike, *, domain: str,
                         published_format: str | None = None,
-                        participant: str | None = None) -> list[Demonstration]:
+                        participant: str | None = None, rules=None) -> list[Demonstration]:
     """Reads every demonstration in a file or folder (see :func:`discover_participants`).
 
     All or nothing: if any file is bad, the error is raised and nothing is returned.
@@ -125,6 +140,7 @@ def load_demonstrations(path: str | os.PathLike, *, domain: str,
         participant: overrides the participant of every demonstration (by default each file's
             folder gives it, with a ``participant_`` prefix stripped; our format's stored
             participant wins over the folder).
+        rules: the domain's rules, checked file by file (see :func:`load_demonstration_file`).
 
     Returns:
         The demonstrations, participants in natural order, files sorted by name.
@@ -135,7 +151,7 @@ def load_demonstrations(path: str | os.PathLike, *, domain: str,
     """
     groups = discover_participants(path)
     demos = [load_demonstration_file(file, domain=domain, published_format=published_format,
-                                     participant=participant)
+                                     participant=participant, rules=rules)
              for files in groups.values() for file in files]
     _logger.info(f"{path}: loaded {len(demos)} {domain} demonstration(s) of "
                  f"{len(groups)} participant(s)")
@@ -143,13 +159,15 @@ def load_demonstrations(path: str | os.PathLike, *, domain: str,
 
 
 def load_participants(path: str | os.PathLike, *, domain: str,
-                      published_format: str | None = None) -> dict[str, list[Demonstration]]:
+                      published_format: str | None = None,
+                      rules=None) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant of a folder (see :func:`discover_participants`).
 
-    All or nothing, like :func:`load_demonstrations`; each participant's id is its folder's.
+    All or nothing, like :func:`load_demonstrations`; each participant's id is its folder's;
+    ``rules`` as for :func:`load_demonstration_file`.
     """
     return {p: [load_demonstration_file(f, domain=domain, published_format=published_format,
-                                        participant=p) for f in files]
+                                        participant=p, rules=rules) for f in files]
             for p, files in discover_participants(path).items()}
 
 
