@@ -76,6 +76,17 @@ def positive_int(text: str) -> int:
     return value
 
 
+def positive_int_at_most(highest: int) -> Callable[[str], int]:
+    """An argparse type: an integer in [1, highest] (work that grows with it stays bounded)."""
+    def parse(text: str) -> int:
+        value = positive_int(text)
+        if value > highest:
+            raise argparse.ArgumentTypeError(f"must be at most {highest}, got {text!r}")
+        return value
+    parse.__name__ = f"integer in [1, {highest}]"
+    return parse
+
+
 # --------------------------------------------------------------------------- parser building
 def add_group(subparsers: argparse._SubParsersAction, name: str, help: str
               ) -> argparse._SubParsersAction:

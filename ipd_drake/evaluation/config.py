@@ -38,6 +38,10 @@ from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS, SequencingOptions
 IP_METHODS = tuple(m.value for m in IntersectionMethod)
 #: Obstacle conditions.
 OBSTACLES = ("yes", "no")
+#: Most synthetic participants, and demonstrations of each, one config may ask for.
+MAX_SYNTHETIC = 1000
+#: Largest synthetic noise level (a multiplier of every human-like imperfection).
+MAX_SYNTHETIC_NOISE = 100.0
 
 
 class ConfigError(ValueError):
@@ -53,9 +57,11 @@ def _check_list(name: str, values, choices) -> None:
                               + (" (upper case)" if str(v).upper() in choices else ""))
 
 
-def _check_int(name: str, value, lowest: int) -> None:
+def _check_int(name: str, value, lowest: int, *, highest: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
         raise ConfigError(f"{name} must be an integer >= {lowest}, got {value!r}")
+    if highest is not None and value > highest:
+        raise ConfigError(f"{name} must be at most {highest}, got {value!r}")
 
 
 def _check_number(name: str, value, *, lowest: float = 0.0, strict: bool = False,
@@ -162,9 +168,15 @@ class EvaluationConfig:
         _check_int("seed", self.seed, 0)
         if self.synthetic_seed is not None:
             _check_int("synthetic_seed", self.synthetic_seed, 0)
-        _check_int("synthetic_participants", self.synthetic_participants, 1)
-        _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1)
+        _check_int("synthetic_participants", self.synthetic_participants, 1,
+                   highest=MAX_SYNTHETIC)
+        _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1,
+                   highest=MAX_SYNTHETIC)
         _check_number("synthetic_noise_level", self.synthetic_noise_level)
+        if self.synthetic_noise_level > MAX_SYNTHETIC_NOISE:
+            raise ConfigError(f"synthetic_noise_level (--synthetic-noise) must be at most "
+                              f"{MAX_SYNTHETIC_NOISE:g} (a multiplier of human-like noise), "
+                              f"got {self.synthetic_noise_level:g}")
         _check_number("uniform_fraction", self.uniform_fraction)
         if self.uniform_fraction > 1:
             raise ConfigError(f"uniform_fraction must be in [0, 1], got {self.uniform_fraction}")

@@ -1209,6 +1209,24 @@ def _(e):
                ["--scheduler-timeout"])
 
 
+@case("plans", "repeats-1e9-biased-sampling")
+def _(e):
+    return Run(["evaluate", "biased-sampling", "--task", "glue", "--repeats", "1000000000"],
+               ["--repeats"])
+
+
+@case("plans", "synthetic-demos-1e9")
+def _(e):
+    return Run(["demo", "planar", "--num-demos", "1000000000", "--out", e.out],
+               ["--num-demos"])
+
+
+@case("plans", "synthetic-noise-1e300")
+def _(e):
+    return Run(["demo", "planar", "--synthetic-noise", "1e300", "--out", e.out],
+               ["--synthetic-noise"])
+
+
 @case("flags", "no-command")
 def _(e):
     return Run(["evaluate", "planar", "extra-argument"], ["extra-argument"])

@@ -11,6 +11,7 @@ from ipd_drake.cli.common import (
     non_negative_int,
     positive_float,
     positive_int,
+    positive_int_at_most,
 )
 
 
@@ -87,7 +88,7 @@ def register(groups: dict) -> None:
                         "preset's; default preset: uniform, paper: all)")
     b.add_argument("--time-limit", type=positive_float, default=1000.0, metavar="S",
                    help="stop a level after S seconds (the paper's cap: 1000)")
-    b.add_argument("--repeats", type=positive_int, default=3, metavar="R",
+    b.add_argument("--repeats", type=positive_int_at_most(100), default=3, metavar="R",
                    help="runs per level, interleaved; the table reports the median seconds (3)")
     b.add_argument("--seed", type=non_negative_int, default=0)
     b.add_argument("--out", default="out/evaluate_biased_sampling")

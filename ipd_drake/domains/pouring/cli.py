@@ -15,10 +15,11 @@ from ipd_drake.cli.common import (
     evaluation_config,
     non_negative_int,
     positive_int,
+    positive_int_at_most,
     run_batch_command,
 )
 from ipd_drake.domains.pouring.experiment import REPORT_SPEC, PouringEvaluationConfig
-from ipd_drake.evaluation.config import IP_METHODS
+from ipd_drake.evaluation.config import IP_METHODS, MAX_SYNTHETIC
 from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
 
 
@@ -94,7 +95,7 @@ def register(groups: dict) -> None:
     p.add_argument("--demos", metavar="PATH", help="real demonstrations (a folder of "
                    "participant folders or of files) instead of synthetic ones")
     p.add_argument("--participant", help="which participant of --demos (default: the first)")
-    p.add_argument("--num-demos", type=positive_int,
+    p.add_argument("--num-demos", type=positive_int_at_most(MAX_SYNTHETIC),
                    default=defaults.synthetic_demos_per_participant,
                    help=f"synthetic demonstrations ({defaults.synthetic_demos_per_participant})")
     add_synthetic_arguments(p, defaults)
