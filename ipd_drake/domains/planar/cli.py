@@ -14,7 +14,6 @@ from ipd_drake.cli.common import (
     dump_config_if_asked,
     evaluation_config,
     non_negative_int,
-    positive_int,
     positive_int_at_most,
     run_batch_command,
 )
