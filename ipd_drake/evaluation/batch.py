@@ -299,6 +299,9 @@ class TrialStore:
         if path.is_dir():
             raise BatchError(f"{path}: is a folder, not a trial store; use another output "
                              "folder")
+        if path.exists() and not path.is_file():
+            raise BatchError(f"{path}: is not a regular file, so not a trial store; use "
+                             "another output folder")
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
@@ -1036,8 +1039,11 @@ class DaskExecutor:
                             "trials and demonstrations travel to it unencrypted"
                             + (" (tls:// encrypts them)" if scheme == "tcp" else ""))
         try:  # a plain TCP probe answers at once where nothing listens
-            with socket.create_connection((host, port), timeout=self.connect_timeout_s):
-                pass
+            with socket.create_connection((host, port), timeout=self.connect_timeout_s) as sock:
+                if scheme == "tcp":
+                    self._check_speaks_dask(sock, where)
+        except BatchError:
+            raise
         except ConnectionRefusedError:
             raise BatchError(f"{where}: nothing listens there (connection refused); start a "
                              "scheduler (dask scheduler --host HOST --port PORT) or fix the "
@@ -1056,6 +1062,24 @@ class DaskExecutor:
                     client.close(timeout=2)
             raise BatchError(f"{where}: not a Dask scheduler, or it did not answer within "
                              f"{self.connect_timeout_s:g} s ({_describe(e)})") from None
+
+    def _check_speaks_dask(self, sock, where: str) -> None:
+        """A Dask scheduler speaks first on a new TCP connection: its handshake message, whose
+        first 8 bytes are a small little-endian length. Anything else (silence, a banner) is
+        not a scheduler, and Dask's own client would wait for it without end."""
+        sock.settimeout(self.connect_timeout_s)
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    raise BatchError(f"{where}: not a Dask scheduler (it closed the connection)")
+                head += chunk
+        except TimeoutError:
+            raise BatchError(f"{where}: not a Dask scheduler (it said nothing within "
+                             f"{self.connect_timeout_s:g} s, --scheduler-timeout)") from None
+        if not 0 < int.from_bytes(head, "little") < 2**32:
+            raise BatchError(f"{where}: not a Dask scheduler (it answered {head!r})")
 
     def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
             time_budget_s: float | None = None) -> None:

@@ -345,6 +345,16 @@ def _(e):
     return Run([*STORE_ARGS, "--seed", "3", "--out", out, "--resume"], [], code=0, check=check)
 
 
+@case("stores", "db-is-a-fifo")
+def _(e):
+    import os
+
+    out = e.tmp / "out"
+    out.mkdir()
+    os.mkfifo(out / "trials.db")
+    return Run([*STORE_ARGS, "--out", out, "--resume"], [str(out / "trials.db"), "regular"])
+
+
 @case("stores", "empty-db-file-is-new")
 def _(e):
     out = e.tmp / "out"
@@ -1026,6 +1036,37 @@ def _(e):
         cluster.close()
     return Run([*DASK_EVAL, "--scheduler", cluster.scheduler_address, "--out", e.out],
                ["--scheduler", "no Dask worker", "2 s"], check=check)
+
+
+@case("dask", "not-a-scheduler")
+def _(e):
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()  # accepts connections (the kernel does) and never answers
+    address = "tcp://127.0.0.1:%d" % server.getsockname()[1]
+    return Run([*DASK_EVAL, "--scheduler", address, "--out", e.out],
+               ["--scheduler", address, "not a Dask scheduler"], check=server.close)
+
+
+@case("dask", "banner-not-a-scheduler")
+def _(e):
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+
+    def banner():  # like an SSH server: speaks first, not Dask
+        conn, _ = server.accept()
+        conn.sendall(b"SSH-2.0-OpenSSH_9.2\r\n")
+        conn.close()
+    threading.Thread(target=banner, daemon=True).start()
+    address = "tcp://127.0.0.1:%d" % server.getsockname()[1]
+    return Run([*DASK_EVAL, "--scheduler", address, "--out", e.out],
+               ["--scheduler", "not a Dask scheduler"], check=server.close)
 
 
 @case("dask", "off-this-machine-warns")
