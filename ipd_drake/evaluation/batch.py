@@ -306,7 +306,6 @@ class TrialStore:
             path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise BatchError(f"{path}: cannot create its folder ({e.strerror or e})") from None
-        existed = path.exists() and path.stat().st_size > 0
         lock_fd = _lock(path)
         conn = None
         try:
@@ -320,14 +319,13 @@ class TrialStore:
                 for suffix in ("-wal", "-shm", "-journal"):
                     Path(str(path) + suffix).unlink(missing_ok=True)
                 os.ftruncate(lock_fd, 0)
-                existed = False
             try:
                 conn = sqlite3.connect(path, timeout=5.0)
                 conn.execute("PRAGMA journal_mode=WAL")
                 conn.execute("PRAGMA synchronous=FULL")
                 store = cls(conn, path, columns, lock_fd)
-                tables = store._tables()
-                if existed and tables:
+                tables = store._tables()  # (of the file and its WAL journal)
+                if tables:
                     store._check_intact(tables)
                     store._check_compatible(fingerprint, resume=resume)
                 else:  # a new (or empty) database: nothing to keep
