@@ -32,6 +32,13 @@ LEAVES = st.one_of(
     st.sampled_from([0, -1, 1e300, -1e300, 7, 2**63, "1"]))
 JSON = st.recursive(LEAVES, lambda inner: st.lists(inner, max_size=3)
                     | st.dictionaries(st.text(max_size=5), inner, max_size=3), max_leaves=8)
+# Values that have broken importers before, drawn often: integers no float holds, NaN,
+# infinities, absurd magnitudes, wrong types; DEEP is replaced by arrays nested 20 000 deep.
+DEEP = "__deep__"
+EXTREMES = st.sampled_from([10**401, -(10**401), 10**309, float("nan"), float("inf"),
+                            float("-inf"), 1e300, -1e300, 0, -1, 99, True, None, "1", [], {},
+                            [[1.0]], DEEP])
+VALUES = st.one_of(EXTREMES, EXTREMES, JSON)
 
 
 def _subsample(records: list, count: int = 12) -> list:
@@ -99,6 +106,16 @@ def _paths(tree, prefix=()):
     return out
 
 
+def _leaf_paths(tree):
+    return [p for p in _paths(tree) if not isinstance(_get(tree, p), (dict, list))]
+
+
+def _get(tree, path):
+    for k in path:
+        tree = tree[k]
+    return tree
+
+
 def _replace(tree, path, make):
     if not path:
         return make(tree)
@@ -121,11 +138,12 @@ def _delete(tree, path):
 def mutated_text(draw, kind: str) -> bytes:
     tree, _ = _good(kind)
     for _ in range(draw(st.integers(1, 3))):
-        paths = _paths(tree)
+        leaves = _leaf_paths(tree)
+        paths = leaves if leaves and draw(st.integers(0, 4)) else _paths(tree)
         path = draw(st.sampled_from(paths))
-        how = draw(st.sampled_from(["replace", "delete", "wrap"]))
+        how = draw(st.sampled_from(["replace", "replace", "delete", "wrap"]))
         if how == "replace" or (how == "delete" and not path):
-            value = draw(JSON)
+            value = draw(VALUES)
             tree = _replace(tree, path, lambda _old, v=value: v)
         elif how == "delete":
             tree = _delete(tree, path)
@@ -137,7 +155,7 @@ def mutated_text(draw, kind: str) -> bytes:
                     old = [old]
                 return old
             tree = _replace(tree, path, wrap)
-    text = json.dumps(tree).encode()
+    text = json.dumps(tree).replace(json.dumps(DEEP), "[" * 20_000 + "]" * 20_000).encode()
     if draw(st.booleans()) and draw(st.booleans()):  # a quarter: damage the bytes too
         if draw(st.booleans()):
             text = text[:draw(st.integers(0, len(text)))]
