@@ -76,6 +76,17 @@ def positive_int(text: str) -> int:
     return value
 
 
+def positive_int_at_most(highest: int) -> Callable[[str], int]:
+    """An argparse type: an integer in [1, highest] (work that grows with it stays bounded)."""
+    def parse(text: str) -> int:
+        value = positive_int(text)
+        if value > highest:
+            raise argparse.ArgumentTypeError(f"must be at most {highest}, got {text!r}")
+        return value
+    parse.__name__ = f"integer in [1, {highest}]"
+    return parse
+
+
 # --------------------------------------------------------------------------- parser building
 def add_group(subparsers: argparse._SubParsersAction, name: str, help: str
               ) -> argparse._SubParsersAction:
@@ -165,6 +176,9 @@ def add_batch_arguments(parser: argparse.ArgumentParser, defaults) -> None:
     g.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                    help="run the trials on this Dask scheduler's workers instead (needs "
                         "ipd_drake[dask]; start workers with --nthreads 1)")
+    g.add_argument("--scheduler-timeout", type=positive_float, default=30.0, metavar="S",
+                   help="how long to wait for the Dask scheduler to answer and for a worker to "
+                        "join it (30)")
     g.add_argument("--resume", action="store_true",
                    help="continue the batch stored in --out: skip its finished trials")
     g.add_argument("--overwrite", action="store_true",
@@ -219,7 +233,9 @@ def add_demo_arguments(parser: argparse.ArgumentParser, defaults, *, out: str,
                         "synthetic ones (a file, a folder, or a folder of participant folders)")
     parser.add_argument("--participant", help="which participant of --demos (default: the "
                         "first)")
-    parser.add_argument("--num-demos", type=positive_int,
+    from ipd_drake.evaluation.config import MAX_SYNTHETIC
+
+    parser.add_argument("--num-demos", type=positive_int_at_most(MAX_SYNTHETIC),
                         default=defaults.synthetic_demos_per_participant,
                         help="synthetic demonstrations "
                              f"({defaults.synthetic_demos_per_participant})")
@@ -273,14 +289,27 @@ def evaluation_config(args: argparse.Namespace, schema):
     Raises:
         ConfigError: the file or a flag's value is invalid (names the file or field).
     """
-    from ipd_drake.evaluation.config import load_config
+    from ipd_drake.evaluation.config import ConfigError, load_config
 
     config = load_config(schema, filename=args.config) if args.config else schema()
+    given = {}  # config field -> the flag that set it
     for flag, field in EVALUATE_FIELDS.items():
         value = getattr(args, flag, None)
         if value is not None:
             _set_field(config, field, value)
-    config.validate()
+            given[field] = "--" + flag.replace("_", "-")
+    try:
+        config.validate()
+    except ConfigError as e:  # name the flag (or the file) the bad value came from
+        message = str(e)
+        field = message.split(" ", 1)[0].rstrip(":")
+        if field in given:
+            rest = message[len(field):]
+            raise ConfigError(given[field] + (rest if rest.startswith(":") else f":{rest}")
+                              ) from None
+        if args.config:
+            raise ConfigError(f"{args.config}: {message}") from None
+        raise
     return config
 
 
@@ -316,7 +345,8 @@ def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str
                                     scheduler=args.scheduler, resume=args.resume,
                                     overwrite=args.overwrite,
                                     time_budget_s=config.trial_time_budget_s,
-                                    progress=progress)
+                                    progress=progress,
+                                    scheduler_timeout_s=args.scheduler_timeout)
     except KeyboardInterrupt:
         print(f"interrupted: the finished trials are in {out / batch.STORE_FILE}; run the same "
               "command with --resume to continue", file=sys.stderr)

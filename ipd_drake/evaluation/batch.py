@@ -34,6 +34,7 @@ non-deterministic by nature.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -250,16 +251,21 @@ class TrialStore:
     transaction with ``synchronous=FULL``: once it returns, the row survives a SIGKILL (and a
     power cut); a row is either entirely there or not at all.
 
-    Open it with :meth:`open`; while open, an exclusive lock (``trials.db.lock``) keeps a second
-    run off the same folder.
+    Open it with :meth:`open`. While open, the store holds an exclusive OS-level lock on the
+    database file itself (``flock``, released by the kernel on any exit, even SIGKILL), so a
+    second run on the same folder is refused however its files were tampered with; there is no
+    separate lock file to go stale (one left by an older version is removed). A store that is
+    not an SQLite database, is damaged, or lacks intact metadata (schema version, fingerprint,
+    columns) while holding tables is never resumed into or adopted: only ``overwrite`` (or
+    another folder) gets past it.
     """
 
     def __init__(self, connection: sqlite3.Connection, path: Path | None,
-                 columns: Sequence[str], lock_file: Any = None):
+                 columns: Sequence[str], lock_fd: int | None = None):
         self._conn = connection
         self.path = path
         self.columns = list(columns)
-        self._lock_file = lock_file
+        self._lock_fd = lock_fd
 
     # -- opening
     @classmethod
@@ -273,12 +279,13 @@ class TrialStore:
             fingerprint: The task's fingerprint (see :meth:`BatchTask.fingerprint`).
             columns: The task's row columns.
             resume: Continue a store holding finished trials (its fingerprint must match).
-            overwrite: Discard an existing store first.
+            overwrite: Discard an existing store first (also a damaged one).
 
         Raises:
-            BatchError: Another run holds the store; the store holds finished trials and
-                neither ``resume`` nor ``overwrite`` was given; its fingerprint or columns
-                differ from this batch's.
+            BatchError: Another run holds the store; the file is a folder, not an SQLite
+                database, damaged, or holds tables without intact metadata; the store holds
+                finished trials and neither ``resume`` nor ``overwrite`` was given; its
+                fingerprint or columns differ from this batch's.
         """
         if resume and overwrite:
             raise BatchError("resume and overwrite exclude each other")
@@ -289,30 +296,65 @@ class TrialStore:
             store._create(fingerprint)
             return store
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        lock_file = _lock(path)
+        if path.is_dir():
+            raise BatchError(f"{path}: is a folder, not a trial store; use another output "
+                             "folder")
+        if path.exists() and not path.is_file():
+            raise BatchError(f"{path}: is not a regular file, so not a trial store; use "
+                             "another output folder")
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise BatchError(f"{path}: cannot create its folder ({e.strerror or e})") from None
+        lock_fd = _lock(path)
+        conn = None
+        try:
+            stale = Path(str(path) + ".lock")  # the lock file of older versions
+            if stale.exists():
+                stale.unlink(missing_ok=True)
+                _logger.info(f"removed the stale lock file {stale}")
             if overwrite:
-                for suffix in ("", "-wal", "-shm"):
+                # Empty the locked file in place (unlinking it would drop the lock), and its
+                # journal, so that nothing of the old store (damaged or not) survives.
+                for suffix in ("-wal", "-shm", "-journal"):
                     Path(str(path) + suffix).unlink(missing_ok=True)
-            existed = path.exists()
-            conn = sqlite3.connect(path, timeout=30.0)
-            conn.execute("PRAGMA journal_mode=WAL")
-            conn.execute("PRAGMA synchronous=FULL")
-            store = cls(conn, path, columns, lock_file)
-            if not existed or not store._has_meta():
-                store._create(fingerprint)
-                return store
-            store._check_compatible(fingerprint, resume=resume)
+                os.ftruncate(lock_fd, 0)
+            try:
+                conn = sqlite3.connect(path, timeout=5.0)
+                conn.execute("PRAGMA journal_mode=WAL")
+                conn.execute("PRAGMA synchronous=FULL")
+                store = cls(conn, path, columns, lock_fd)
+                tables = store._tables()  # (of the file and its WAL journal)
+                if tables:
+                    store._check_intact(tables)
+                    store._check_compatible(fingerprint, resume=resume)
+                else:  # a new (or empty) database: nothing to keep
+                    store._create(fingerprint)
+            except sqlite3.DatabaseError as e:
+                raise BatchError(f"{path}: not a trial store, or a damaged one ({e}); use "
+                                 "another output folder, or --overwrite to discard it") from None
             return store
         except BaseException:
-            lock_file.close()
+            if conn is not None:
+                conn.close()
+            os.close(lock_fd)
             raise
 
-    def _has_meta(self) -> bool:
-        row = self._conn.execute(
-            "SELECT name FROM sqlite_master WHERE type='table' AND name='meta'").fetchone()
-        return row is not None
+    def _tables(self) -> set[str]:
+        return {r[0] for r in self._conn.execute(
+            "SELECT name FROM sqlite_master WHERE type='table'")}
+
+    def _check_intact(self, tables: set[str]) -> None:
+        """Refuses a store whose tables or metadata are incomplete (never adopt its rows)."""
+        missing = {"meta", "plan", "trials"} - tables
+        meta = self.meta() if "meta" in tables else {}
+        lacking = [k for k in ("schema_version", "fingerprint", "columns") if k not in meta]
+        if missing or lacking:
+            what = (f"its table(s) {', '.join(sorted(missing))} are missing" if missing
+                    else f"its metadata lacks {', '.join(lacking)}")
+            raise BatchError(f"{self.path}: not an intact trial store ({what}), so its trials "
+                             "cannot be told apart from another batch's; use another output "
+                             "folder, or --overwrite to discard it")
 
     def _create(self, fingerprint: Any) -> None:
         with self._conn:
@@ -331,7 +373,11 @@ class TrialStore:
 
     def meta(self) -> dict[str, Any]:
         """The stored metadata (schema_version, fingerprint, columns, created_unix)."""
-        return {k: json.loads(v) for k, v in self._conn.execute("SELECT name, value FROM meta")}
+        try:
+            return {k: json.loads(v) for k, v in
+                    self._conn.execute("SELECT name, value FROM meta")}
+        except (TypeError, ValueError) as e:  # not our JSON: a damaged or foreign store
+            raise sqlite3.DatabaseError(f"unreadable metadata ({e})") from None
 
     def _check_compatible(self, fingerprint: Any, *, resume: bool) -> None:
         meta = self.meta()
@@ -362,7 +408,7 @@ class TrialStore:
         """Replaces the planned keys (their order is the export order)."""
         if len(set(key_ids)) != len(key_ids):
             raise ValueError("the plan holds duplicate trial keys")
-        with self._conn:
+        with self._writing("store the plan"), self._conn:
             self._conn.execute("DELETE FROM plan")
             self._conn.executemany("INSERT INTO plan VALUES (?, ?)", enumerate(key_ids))
 
@@ -377,14 +423,31 @@ class TrialStore:
         """Commits one finished trial (one transaction). A key is never recorded twice.
 
         Raises:
-            sqlite3.IntegrityError: The key is already recorded (an engine bug).
+            BatchError: The write failed (disk full, I/O error: the trials committed before
+                are kept), or the key is recorded already.
         """
         row = {c: result.row.get(c) for c in self.columns}
-        with self._conn:
+        with self._writing(f"record trial {result.key_id}"), self._conn:
             self._conn.execute(
                 "INSERT INTO trials VALUES (?, ?, ?, ?, ?, ?, ?)",
                 (result.key_id, result.outcome, _dumps(row), float(result.elapsed_s),
                  result.worker, result.detail, time.time()))
+
+    @contextlib.contextmanager
+    def _writing(self, what: str):
+        """Turns a failed write into a BatchError that names the store and says what is kept."""
+        try:
+            yield
+        except sqlite3.IntegrityError as e:
+            raise BatchError(f"{self.path}: cannot {what}: it is recorded already ({e}); was "
+                             "another run writing to this store?") from None
+        except (sqlite3.DatabaseError, OSError) as e:
+            kept = ""
+            with contextlib.suppress(sqlite3.Error):
+                kept = f"the {self.num_finished()} trial(s) finished before are kept; "
+            raise BatchError(f"{self.path or 'the trial store'}: cannot {what} ({e}); {kept}"
+                             "free space (or fix the folder) and run the same command with "
+                             "--resume") from None
 
     def records(self, *, planned_only: bool = True) -> list[dict[str, Any]]:
         """Finished trials as dicts: row columns plus ``outcome``, ``elapsed_s``, ``worker``,
@@ -427,9 +490,9 @@ class TrialStore:
 
     def close(self) -> None:
         self._conn.close()
-        if self._lock_file is not None:
-            self._lock_file.close()
-            self._lock_file = None
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
 
     def __enter__(self) -> TrialStore:
         return self
@@ -438,53 +501,92 @@ class TrialStore:
         self.close()
 
 
-def _lock(db_path: Path):
-    """An exclusive advisory lock beside the database (released by the kernel on any exit)."""
-    lock_path = Path(str(db_path) + ".lock")
-    f = open(lock_path, "a+")  # noqa: SIM115 (kept open while the store is)
-    try:
-        import fcntl
-    except ImportError:  # no advisory locks (Windows): rely on the user
-        return f
-    try:
-        fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        f.close()
-        raise BatchError(f"{db_path} is in use by another run (lock {lock_path})") from None
-    return f
+def _lock(db_path: Path) -> int:
+    """An exclusive ``flock`` on the database file itself; returns its descriptor.
+
+    Locking the database (not a lock file beside it) means that no file can be removed to let
+    a second run in. SQLite's own locks are ``fcntl`` byte-range locks, independent of
+    ``flock`` on Linux and macOS. The lock goes with the descriptor (and with the process).
+    """
+    while True:
+        try:
+            fd = os.open(db_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as e:
+            raise BatchError(f"{db_path}: cannot open the trial store ({e.strerror or e})"
+                             ) from None
+        try:
+            import fcntl
+        except ImportError:  # no flock (Windows): rely on the user
+            return fd
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise BatchError(f"{db_path} is in use by another run; wait for it to finish or "
+                             "use another output folder") from None
+        try:  # the file may have been replaced between open and lock: lock what the path is
+            if os.stat(db_path).st_ino == os.fstat(fd).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
 
 
 def read_trials(directory: str | os.PathLike) -> pd.DataFrame:
     """The trials of an output folder: from ``trials.db`` when present (so a running or killed
-    batch can be reported), else from ``trials.csv``. Rows in plan order, the task's columns."""
+    batch can be reported), else from ``trials.csv``. Rows in plan order, the task's columns.
+
+    Raises:
+        FileNotFoundError: neither file is there.
+        BatchError: ``trials.db`` is not an intact trial store; ``trials.csv`` is not a table
+            of trials (the message names the file).
+    """
     import pandas as pd
 
     directory = Path(directory)
     db = directory / STORE_FILE
     if db.exists():
-        conn = sqlite3.connect(db, timeout=30.0)
+        if db.is_dir():
+            raise BatchError(f"{db}: is a folder, not a trial store")
+        conn = None
         try:
-            meta = {k: json.loads(v) for k, v in conn.execute("SELECT name, value FROM meta")}
-            store = TrialStore(conn, db, meta["columns"])
-            df = store.to_dataframe()
-            if len(df) or not (directory / TRIALS_CSV).exists():
-                return df
+            conn = sqlite3.connect(db, timeout=30.0)
+            store = TrialStore(conn, db, [])
+            tables = store._tables()
+            if tables:
+                store._check_intact(tables)
+                store.columns = list(store.meta()["columns"])
+                df = store.to_dataframe()
+                if len(df) or not (directory / TRIALS_CSV).exists():
+                    return df
         except sqlite3.DatabaseError as e:
-            raise BatchError(f"{db}: not a trial store ({e})") from e
+            raise BatchError(f"{db}: not a trial store ({e})") from None
         finally:
-            conn.close()
+            if conn is not None:
+                conn.close()
     csv = directory / TRIALS_CSV
     if not csv.exists():
         raise FileNotFoundError(f"{directory}: no {STORE_FILE} or {TRIALS_CSV}")
-    return pd.read_csv(csv)
+    try:
+        table = pd.read_csv(csv)
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise BatchError(f"{csv}: not a table of trials ({' '.join(str(e).split())[:200]})"
+                         ) from None
+    missing = [c for c in ("domain", "sampling", "ip_method", "success") if c not in table]
+    if missing:
+        raise BatchError(f"{csv}: not a table of trials (no column {', '.join(missing)})")
+    return table
 
 
 def plan_status(directory: str | os.PathLike) -> tuple[int, int] | None:
     """``(finished, planned)`` trials of the batch stored in ``directory`` (None: no store)."""
     db = Path(directory) / STORE_FILE
-    if not db.exists():
+    if not db.is_file():
         return None
-    conn = sqlite3.connect(db, timeout=30.0)
+    try:
+        conn = sqlite3.connect(db, timeout=30.0)
+    except sqlite3.DatabaseError:
+        return None
     try:
         planned = conn.execute("SELECT COUNT(*) FROM plan").fetchone()[0]
         finished = conn.execute("SELECT COUNT(*) FROM trials t JOIN plan p "
@@ -819,6 +921,69 @@ def _dask_trial(token: str, kid: str, key: Any) -> tuple:
     return ("done", worker, row, time.perf_counter() - t0)
 
 
+#: Schemes of the Dask scheduler addresses the batch engine accepts.
+DASK_SCHEMES = ("tcp", "tls")
+
+
+def parse_scheduler_address(address: str, *, flag: str = "--scheduler") -> tuple[str, str, int]:
+    """``(scheme, host, port)`` of a ``tcp://HOST:PORT`` (or ``tls://``) scheduler address.
+
+    Raises:
+        BatchError: anything else, at once (Dask itself would block for a minute on some
+            malformed addresses before failing).
+    """
+    import ipaddress
+
+    text = str(address).strip()
+    usage = f"{flag} {address!r}: expected tcp://HOST:PORT (e.g. tcp://127.0.0.1:8786)"
+    scheme, sep, rest = text.partition("://")
+    if not sep or scheme not in DASK_SCHEMES:
+        raise BatchError(f"{usage}; the scheme must be one of {', '.join(DASK_SCHEMES)}")
+    if rest.startswith("["):  # [IPv6]:port
+        host, bracket, tail = rest[1:].partition("]")
+        if not bracket or not tail.startswith(":"):
+            raise BatchError(usage)
+        port_text = tail[1:]
+    else:
+        host, colon, port_text = rest.rpartition(":")
+        if not colon or ":" in host:
+            raise BatchError(usage)
+    if not host or not port_text.isdigit() or not 0 < int(port_text) < 65536:
+        raise BatchError(f"{usage}; the port must be a number in 1-65535")
+    try:
+        ipaddress.ip_address(host)
+    except ValueError:
+        if not all(part and (part.replace("-", "").isalnum()) for part in host.split(".")):
+            raise BatchError(f"{usage}; {host!r} is not a host name or IP address") from None
+    return scheme, host, int(port_text)
+
+
+def is_local_host(host: str) -> bool:
+    """True for this machine's loopback addresses (``localhost``, 127.0.0.0/8, ``::1``)."""
+    import ipaddress
+
+    if host.lower() in ("localhost", "localhost.localdomain"):
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _client_of_failed_constructor(exc: BaseException):
+    """The half-built ``distributed.Client`` in a constructor's traceback, if any (to close it
+    with a short timeout: left to its ``__del__``, it blocks for twice the connect timeout)."""
+    from distributed import Client
+
+    tb = exc.__traceback__
+    while tb is not None:
+        candidate = tb.tb_frame.f_locals.get("self")
+        if isinstance(candidate, Client):
+            return candidate
+        tb = tb.tb_next
+    return None
+
+
 class DaskExecutor:
     """Trials on a Dask ``distributed`` cluster; the client (this process) is the only writer.
 
@@ -827,6 +992,12 @@ class DaskExecutor:
     as many trials are in flight as the cluster has threads, so a trial's time budget counts
     from its submission. Start workers with one thread each (``dask worker ADDRESS --nthreads
     1 --nworkers N``): trials are CPU-bound Python.
+
+    Every wait is bounded by ``timeout_s``: the address is checked at once, a port where
+    nothing listens is reported at once, a scheduler that does not answer or has no worker
+    for ``timeout_s`` ends the batch with a :class:`BatchError` (finished trials are kept). A
+    scheduler that is not on this machine gets a warning: trials and demonstrations travel to
+    it unencrypted over ``tcp://``.
 
     Isolation: an exception is an ``error`` row. A trial that kills its worker is retried by
     the scheduler on other workers up to its ``allowed-failures`` setting (default 3), then
@@ -838,30 +1009,87 @@ class DaskExecutor:
     def __init__(self, scheduler: Any, *, connect_timeout_s: float = 30.0):
         """Args:
             scheduler: A scheduler address (``tcp://HOST:PORT``) or a ``distributed.Client``.
-            connect_timeout_s: How long to wait for the scheduler (s).
+            connect_timeout_s: How long to wait for the scheduler to answer, and for a worker
+                to join it when it has none (s).
+
+        Raises:
+            BatchError: a malformed address.
         """
+        if not connect_timeout_s > 0:
+            raise ValueError(f"connect_timeout_s must be > 0, got {connect_timeout_s}")
         self.scheduler = scheduler
-        self.connect_timeout_s = connect_timeout_s
+        self.connect_timeout_s = float(connect_timeout_s)
         self.name = f"Dask scheduler {scheduler}" if isinstance(scheduler, str) else "Dask"
+        self._address = None
+        if isinstance(scheduler, str):
+            self._address = parse_scheduler_address(scheduler)
+
+    def _connect(self):
+        """A Client of the scheduler, or a BatchError saying what is wrong (bounded wait)."""
+        import socket
+
+        from distributed import Client
+
+        scheme, host, port = self._address
+        where = f"--scheduler {self.scheduler}"
+        if not is_local_host(host):
+            _logger.warning(f"the Dask scheduler {self.scheduler} is not on this machine: "
+                            "trials and demonstrations travel to it unencrypted"
+                            + (" (tls:// encrypts them)" if scheme == "tcp" else ""))
+        try:  # a plain TCP probe answers at once where nothing listens
+            with socket.create_connection((host, port), timeout=self.connect_timeout_s) as sock:
+                if scheme == "tcp":
+                    self._check_speaks_dask(sock, where)
+        except BatchError:
+            raise
+        except ConnectionRefusedError:
+            raise BatchError(f"{where}: nothing listens there (connection refused); start a "
+                             "scheduler (dask scheduler --host HOST --port PORT) or fix the "
+                             "address") from None
+        except TimeoutError:
+            raise BatchError(f"{where}: no answer within {self.connect_timeout_s:g} s "
+                             "(--scheduler-timeout)") from None
+        except OSError as e:
+            raise BatchError(f"{where}: cannot connect ({e.strerror or e})") from None
+        try:
+            return Client(self.scheduler, timeout=self.connect_timeout_s, set_as_default=False)
+        except Exception as e:  # noqa: BLE001  (distributed raises many kinds here)
+            client = _client_of_failed_constructor(e)
+            if client is not None:
+                with contextlib.suppress(Exception):
+                    client.close(timeout=2)
+            raise BatchError(f"{where}: not a Dask scheduler, or it did not answer within "
+                             f"{self.connect_timeout_s:g} s ({_describe(e)})") from None
+
+    def _check_speaks_dask(self, sock, where: str) -> None:
+        """A Dask scheduler speaks first on a new TCP connection: its handshake message, whose
+        first 8 bytes are a small little-endian length. Anything else (silence, a banner) is
+        not a scheduler, and Dask's own client would wait for it without end."""
+        sock.settimeout(self.connect_timeout_s)
+        head = b""
+        try:
+            while len(head) < 8:
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    raise BatchError(f"{where}: not a Dask scheduler (it closed the connection)")
+                head += chunk
+        except TimeoutError:
+            raise BatchError(f"{where}: not a Dask scheduler (it said nothing within "
+                             f"{self.connect_timeout_s:g} s, --scheduler-timeout)") from None
+        if not 0 < int.from_bytes(head, "little") < 2**32:
+            raise BatchError(f"{where}: not a Dask scheduler (it answered {head!r})")
 
     def run(self, task: BatchTask, trials: Sequence[tuple[str, Any]], on_result: ResultFn, *,
             time_budget_s: float | None = None) -> None:
         if not trials:
             return
         try:
-            from distributed import Client
+            import distributed  # noqa: F401
         except ImportError as e:
             raise BatchError("the Dask backend needs the 'distributed' package: "
                              "pip install 'ipd_drake[dask]'") from e
         own = isinstance(self.scheduler, str)
-        if own:
-            try:
-                client = Client(self.scheduler, timeout=self.connect_timeout_s,
-                                set_as_default=False)
-            except OSError as e:
-                raise BatchError(f"cannot reach the Dask scheduler {self.scheduler}: {e}") from e
-        else:
-            client = self.scheduler
+        client = self._connect() if own else self.scheduler
         token = uuid.uuid4().hex
         task_bytes = pickle.dumps(task)
         try:
@@ -873,22 +1101,30 @@ class DaskExecutor:
             except Exception as e:  # the cluster may be gone already
                 _logger.debug(f"Dask cleanup: {e}")
             if own:
-                client.close()
+                with contextlib.suppress(Exception):
+                    client.close(timeout=self.connect_timeout_s)
 
     def _loop(self, client, task, token, task_bytes, trials, on_result, time_budget_s):
         pending = deque(trials)
         in_flight: dict[Any, tuple[str, Any, float]] = {}
         # Futures put themselves here when done (callbacks run on the client's thread).
         finished: queue.SimpleQueue = queue.SimpleQueue()
-        waited_for_workers = 0.0
+        no_workers_since = None
         while pending or in_flight:
             capacity = sum(client.nthreads().values())
             if capacity == 0 and not in_flight:
-                if waited_for_workers == 0.0:
+                now = time.monotonic()
+                if no_workers_since is None:
+                    no_workers_since = now
                     _logger.info("waiting for Dask workers to join the scheduler")
-                time.sleep(0.5)
-                waited_for_workers += 0.5
+                elif now - no_workers_since > self.connect_timeout_s:
+                    raise BatchError(
+                        f"--scheduler {self.scheduler}: no Dask worker joined the scheduler "
+                        f"within {self.connect_timeout_s:g} s (--scheduler-timeout); start "
+                        "workers with: dask worker ADDRESS --nthreads 1")
+                time.sleep(min(0.5, self.connect_timeout_s / 4))
                 continue
+            no_workers_since = None
             while pending and len(in_flight) < max(1, capacity):
                 kid, key = pending.popleft()
                 future = client.submit(_dask_trial, token, kid, key, pure=False)
@@ -980,18 +1216,20 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def make_executor(*, workers: int | None = None, scheduler: str | None = None) -> Executor:
+def make_executor(*, workers: int | None = None, scheduler: str | None = None,
+                  scheduler_timeout_s: float = 30.0) -> Executor:
     """The executor for ``--workers K`` / ``--scheduler ADDRESS``.
 
     Args:
         workers: Local worker processes (None: one per available CPU; 0: in-process).
         scheduler: A Dask scheduler address; excludes ``workers``.
+        scheduler_timeout_s: How long to wait for the scheduler and for its first worker (s).
     """
-    if scheduler:
+    if scheduler is not None:
         if workers is not None:
             raise ValueError("--workers and --scheduler exclude each other (Dask workers are "
                              "started on the cluster)")
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, connect_timeout_s=scheduler_timeout_s)
     if workers is None:
         workers = default_workers()
     if workers < 0:
@@ -1048,6 +1286,11 @@ def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
     """
     if time_budget_s is not None and not time_budget_s > 0:
         raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s}")
+    from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS
+
+    if len(keys) > MAX_PLANNED_TRIALS:
+        raise BatchError(f"{len(keys)} planned trials, more than one batch holds "
+                         f"({MAX_PLANNED_TRIALS}); split the study into several batches")
     ids = [key_id(k) for k in keys]
     store.set_plan(ids)
     finished = store.finished_ids()
@@ -1063,6 +1306,8 @@ def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
     def on_result(result: TrialResult) -> None:
         try:
             store.record(result)
+        except BatchError:  # the store cannot be written (disk full): stop, trials are kept
+            raise
         except (TypeError, ValueError) as e:  # a row that JSON cannot hold: the trial's error
             result = _engine_result(task, result.key_id, result.key, "error",
                                     f"its row cannot be stored ({_describe(e)})",
@@ -1085,7 +1330,8 @@ def evaluate(task: BatchTask, keys: Sequence[Hashable], *,
              out_dir: str | os.PathLike | None, workers: int | None = None,
              scheduler: str | None = None, resume: bool = False, overwrite: bool = False,
              time_budget_s: float | None = None, progress: ProgressFn | None = None,
-             executor: Executor | None = None) -> BatchResult:
+             executor: Executor | None = None,
+             scheduler_timeout_s: float = 30.0) -> BatchResult:
     """Opens the store in ``out_dir``, runs the batch, exports ``trials.csv``.
 
     Args:
@@ -1095,12 +1341,14 @@ def evaluate(task: BatchTask, keys: Sequence[Hashable], *,
         resume: Continue the batch stored in ``out_dir`` (skip its finished trials).
         overwrite: Discard a batch stored in ``out_dir``.
         executor: An executor to use instead of ``workers`` / ``scheduler``.
+        scheduler_timeout_s: as for :func:`make_executor`.
 
     Raises:
         BatchError: see :meth:`TrialStore.open`; the per-worker setup failed.
     """
     if executor is None:
-        executor = make_executor(workers=workers, scheduler=scheduler)
+        executor = make_executor(workers=workers, scheduler=scheduler,
+                                 scheduler_timeout_s=scheduler_timeout_s)
     db = Path(out_dir) / STORE_FILE if out_dir is not None else None
     with TrialStore.open(db, fingerprint=task.fingerprint(), columns=task.columns,
                          resume=resume, overwrite=overwrite) as store:

@@ -39,6 +39,10 @@ from ipd_drake.sequencing.remedy import RemedyOptions
 IP_METHODS = tuple(m.value for m in IntersectionMethod)
 #: Obstacle conditions.
 OBSTACLES = ("yes", "no")
+#: Most synthetic participants, and demonstrations of each, one config may ask for.
+MAX_SYNTHETIC = 1000
+#: Largest synthetic noise level (a multiplier of every human-like imperfection).
+MAX_SYNTHETIC_NOISE = 100.0
 
 
 class ConfigError(ValueError):
@@ -54,9 +58,11 @@ def _check_list(name: str, values, choices) -> None:
                               + (" (upper case)" if str(v).upper() in choices else ""))
 
 
-def _check_int(name: str, value, lowest: int) -> None:
+def _check_int(name: str, value, lowest: int, *, highest: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, int) or value < lowest:
         raise ConfigError(f"{name} must be an integer >= {lowest}, got {value!r}")
+    if highest is not None and value > highest:
+        raise ConfigError(f"{name} must be at most {highest}, got {value!r}")
 
 
 def _check_number(name: str, value, *, lowest: float = 0.0, strict: bool = False,
@@ -68,6 +74,23 @@ def _check_number(name: str, value, *, lowest: float = 0.0, strict: bool = False
         rel = ">" if strict else ">="
         raise ConfigError(f"{name} must be a {'' if allow_inf else 'finite '}number {rel} "
                           f"{lowest:g}, got {value!r}")
+
+
+def _check_finite_fields(config, prefix: str = "") -> None:
+    """Every float field (nested dataclasses, lists included) must be a finite number.
+
+    YAML reads ``.inf`` and ``.nan`` as floats; a flag would refuse them, so the file must too.
+    """
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        name = f"{prefix}{f.name}"
+        values = value if isinstance(value, (list, tuple)) else [value]
+        for k, v in enumerate(values):
+            where = name if values is not value else f"{name}[{k}]"
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{where} must be a finite number, got {v!r}")
+            if dataclasses.is_dataclass(v) and not isinstance(v, type):
+                _check_finite_fields(v, prefix=f"{where}.")
 
 
 @dataclasses.dataclass
@@ -133,19 +156,43 @@ class EvaluationConfig:
 
     def validate(self) -> None:
         """Raises ConfigError naming the first invalid field."""
+        from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS, planned_trials
+
         _check_int("trials", self.trials, 1)
         _check_list("samplings", self.samplings, SAMPLINGS)
         _check_list("ip_methods", self.ip_methods, IP_METHODS)
+        for name in ("samplings", "ip_methods", "participants", "obstacles"):
+            values = list(getattr(self, name, []))
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{name}: {values} names a value twice")
+        # The plan must fit before anything is built (participants found later are checked
+        # again when the trial keys are made).
+        obstacles = getattr(self, "obstacles", ["no"])
+        participants = len(self.participants) or (1 if self.demos else
+                                                  max(1, self.synthetic_participants))
+        n = planned_trials(participants=participants, samplings=len(self.samplings),
+                           ip_methods=len(self.ip_methods), trials=self.trials,
+                           obstacles=max(1, len(obstacles)))
+        if n > MAX_PLANNED_TRIALS:
+            raise ConfigError(f"trials: {self.trials} trials per condition make at least {n} "
+                              f"planned trials, more than one batch holds ({MAX_PLANNED_TRIALS}); "
+                              "split the study into batches (by participant or seed)")
         _check_int("seed", self.seed, 0)
         if self.synthetic_seed is not None:
             _check_int("synthetic_seed", self.synthetic_seed, 0)
-        _check_int("synthetic_participants", self.synthetic_participants, 1)
-        _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1)
+        _check_int("synthetic_participants", self.synthetic_participants, 1,
+                   highest=MAX_SYNTHETIC)
+        _check_int("synthetic_demos_per_participant", self.synthetic_demos_per_participant, 1,
+                   highest=MAX_SYNTHETIC)
         _check_number("synthetic_noise_level", self.synthetic_noise_level)
         _check_number("synthetic_misleading_share", self.synthetic_misleading_share)
         if self.synthetic_misleading_share > 1:
             raise ConfigError(f"synthetic_misleading_share must be in [0, 1], got "
                               f"{self.synthetic_misleading_share}")
+        if self.synthetic_noise_level > MAX_SYNTHETIC_NOISE:
+            raise ConfigError(f"synthetic_noise_level (--synthetic-noise) must be at most "
+                              f"{MAX_SYNTHETIC_NOISE:g} (a multiplier of human-like noise), "
+                              f"got {self.synthetic_noise_level:g}")
         _check_number("uniform_fraction", self.uniform_fraction)
         if self.uniform_fraction > 1:
             raise ConfigError(f"uniform_fraction must be in [0, 1], got {self.uniform_fraction}")
@@ -164,6 +211,7 @@ class EvaluationConfig:
                 check()
             except ValueError as e:
                 raise ConfigError(f"{name}: {e}") from None
+        _check_finite_fields(self)
         if not str(self.out).strip():
             raise ConfigError("out: give an output folder")
 
@@ -196,11 +244,15 @@ def load_config(schema, *, filename: str | os.PathLike | None = None, data: str 
         message = " ".join(str(e).split())
         hint = (' (YAML reads bare yes/no as booleans: write "yes" / "no" in quotes)'
                 if "bool" in message else "")
-        raise ConfigError(f"{where}: {schema.__name__}: {message[:300]}{hint}") from None
+        field = _failing_field(schema, text, defaults)
+        where_field = f"field '{field}'" if field else schema.__name__
+        raise ConfigError(f"{where}: {where_field}: {message[:300]}{hint}") from None
     except Exception as e:  # noqa: BLE001  (the YAML parser's own error classes)
         if type(e).__module__.startswith("yaml"):
             message = " ".join(str(e).split())
-            raise ConfigError(f"{where}: invalid YAML: {message[:300]}") from None
+            hint = (" (YAML tags such as !!python/... are not accepted; nothing was run)"
+                    if "!!python" in text else "")
+            raise ConfigError(f"{where}: invalid YAML: {message[:300]}{hint}") from None
         raise
     if hasattr(config, "validate"):
         try:
@@ -208,6 +260,40 @@ def load_config(schema, *, filename: str | os.PathLike | None = None, data: str 
         except ValueError as e:
             raise ConfigError(f"{where}: {e}") from None
     return config
+
+
+def _failing_field(schema, text: str, defaults) -> str | None:
+    """The dotted name of the first field whose value alone fails to load (for messages:
+    Drake's loader does not always say which field it was reading), or None."""
+    try:
+        import yaml
+
+        data = yaml.safe_load(text)
+    except Exception:  # noqa: BLE001  (any parser problem: no field to name)
+        return None
+
+    def loads(tree) -> bool:
+        try:
+            yaml_load_typed(schema=schema, data=yaml.safe_dump(tree), defaults=defaults)
+            return True
+        except Exception:  # noqa: BLE001
+            return False
+
+    def search(tree: dict, path: list[str]) -> str | None:
+        for key, value in tree.items():
+            def wrap(v, p=path, k=key):
+                for name in reversed([*p, k]):
+                    v = {name: v}
+                return v
+            if not loads(wrap(value)):
+                if isinstance(value, dict) and value:
+                    deeper = search(value, [*path, str(key)])
+                    if deeper:
+                        return deeper
+                return ".".join([*path, str(key)])
+        return None
+
+    return search(data, []) if isinstance(data, dict) else None
 
 
 def dump_config(config, path: str | os.PathLike) -> Path:

@@ -27,7 +27,10 @@ from __future__ import annotations
 import dataclasses
 import gzip
 import json
+import math
 import os
+import sys
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -153,7 +156,8 @@ def validate_arrays(times: np.ndarray, configurations: np.ndarray,
     if (dt <= 0).any():
         row = int(np.argmax(dt <= 0)) + 1
         raise DemonstrationFormatError(
-            file, f"time is not strictly increasing ({times[row - 1]!r} then {times[row]!r})",
+            file, f"time is not strictly increasing ({float(times[row - 1])!r} then "
+            f"{float(times[row])!r})",
             row=row, field="times")
 
 
@@ -164,16 +168,44 @@ def _open_text(path: Path, mode: str):
 
 
 def read_json(path: str | os.PathLike) -> Any:
-    """Reads a .json or .json.gz file; raises DemonstrationFormatError naming the file."""
+    """Reads a .json or .json.gz file; raises DemonstrationFormatError naming the file.
+
+    Valid but extreme JSON is an error too: arrays or objects nested deeper than Python's
+    recursion allows, integers longer than Python converts (4300 digits). Integers beyond the
+    range of a float stay ints here; the importers refuse them where a number is expected
+    (:func:`finite_float`).
+    """
     path = Path(path)
     try:
         with _open_text(path, "r") as f:
             return json.load(f)
     except json.JSONDecodeError as e:
         raise DemonstrationFormatError(path, f"invalid JSON at line {e.lineno} column {e.colno}: "
-                                       f"{e.msg}") from e
-    except (OSError, EOFError, UnicodeDecodeError) as e:
-        raise DemonstrationFormatError(path, f"cannot read file: {e}") from e
+                                       f"{e.msg}") from None
+    except RecursionError:
+        raise DemonstrationFormatError(path, "JSON nested too deeply (arrays or objects inside "
+                                       "each other beyond any demonstration's depth)") from None
+    except UnicodeDecodeError as e:
+        raise DemonstrationFormatError(path, f"not UTF-8 text ({e.reason} at byte {e.start})"
+                                       ) from None
+    except ValueError as e:  # e.g. an integer past the 4300-digit conversion limit
+        reason = (f"an integer with more than {sys.get_int_max_str_digits()} digits"
+                  if "digits" in str(e) else f"unreadable JSON value: {e}")
+        raise DemonstrationFormatError(path, reason) from None
+    except (OSError, EOFError, zlib.error) as e:
+        raise DemonstrationFormatError(path, f"cannot read file: {e}") from None
+
+
+def finite_float(value: Any) -> float | None:
+    """``value`` as a float when it is a JSON number (not a boolean) with a finite float value;
+    else None (strings, booleans, NaN, infinities, integers beyond the float range)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return None
+    try:
+        f = float(value)
+    except OverflowError:
+        return None
+    return f if math.isfinite(f) else None
 
 
 def demonstration_to_dict(demo: Demonstration) -> dict[str, Any]:
@@ -204,6 +236,13 @@ def _field(obj: dict, name: str, types, file, *, required: bool = True, default=
     return value
 
 
+def describe_value(value: Any) -> str:
+    """A value for a message, long numbers abbreviated (a 401-digit integer is not printed)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**30:
+        return f"an integer of {len(str(abs(value)))} digits"
+    return repr(value)[:40]
+
+
 def _type_names(types) -> str:
     types = types if isinstance(types, tuple) else (types,)
     return " or ".join(t.__name__ for t in types)
@@ -220,7 +259,8 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
     version = _field(data, "schema_version", int, file)
     if version != SCHEMA_VERSION:
         raise DemonstrationFormatError(
-            file, f"unsupported schema version {version} (this ipd_drake reads {SCHEMA_VERSION})",
+            file, f"unsupported schema version {describe_value(version)} (this ipd_drake reads "
+            f"{SCHEMA_VERSION})",
             field="schema_version")
     domain = _field(data, "domain", str, file)
     participant = _field(data, "participant", str, file, required=False, default="")
@@ -235,7 +275,12 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
         if not isinstance(t, (int, float)) or isinstance(t, bool):
             raise DemonstrationFormatError(file, f"expected a number, got {type(t).__name__}",
                                            row=i, field="times")
-        times[i] = float(t)
+        value = finite_float(t)
+        if value is None:
+            raise DemonstrationFormatError(
+                file, f"time is not a finite number ({describe_value(t)})", row=i,
+                field="times")
+        times[i] = value
     nq = None
     q = []
     for i, row in enumerate(q_raw):
@@ -248,7 +293,13 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
         if len(row) != nq or nq == 0:
             raise DemonstrationFormatError(
                 file, f"expected {nq} values, got {len(row)}", row=i, field="configurations")
-        q.append(row)
+        values = [finite_float(v) for v in row]
+        if None in values:
+            bad = row[values.index(None)]
+            raise DemonstrationFormatError(
+                file, "configuration has a value that is not a finite number "
+                f"({describe_value(bad)})", row=i, field="configurations")
+        q.append(values)
     active = []
     for i, ids in enumerate(active_raw):
         if not isinstance(ids, list) or not all(
