@@ -57,6 +57,31 @@ At ``noise_level = 1`` nearly all annotated ticks satisfy the demonstration-time
 participant 2 started pouring before releasing "upright", which this model does not copy beyond
 its toggle jitter.
 
+**Misleading demonstrations** (``misleading_share``; the first
+:func:`~ipd_drake.lfd.synthetic.misleading_count` demonstrations of a call,
+``metadata["misleading"]``). A misleading demonstrator turns the cup a quarter turn clockwise
+about the vertical during the traverse (``misleading_twist_deg`` = -90): it arrives at the
+hover, the intersections (1,3)->(1,2,3) and (1,2,3)->(1,2), with the cup leading toward the
+receptacle and the wrist trailing on the start side (world +y), where the narrow-gap obstacle
+stands, instead of between the hand and the robot; it turns back during the descent, so the pour
+start, the pour and the final pour pose (the goal,
+:meth:`~ipd_drake.domains.pouring.problem.PouringProblem.goal_from_demonstrations`) have the
+honest hand poses. Every other choice and every random draw is the honest twin's (an attempt
+that fails is redrawn as usual, and then the twins differ). The hover keyframes are valid
+intersection points (upright, centred, above 0.15 m, collision-free in ``pouring.dmd.yaml``) and
+the whole demonstration passes the checks above. The choice hurts only where the gap is: in
+``pouring_obstacle.dmd.yaml`` the turned wrist meets the obstacle, Omega Optimization moves the
+hover points to the nearest valid arm postures, and from those the planner often finds no way on
+within the same sets. Measured with ``scripts/probe_pouring_misleading.py`` (OO, biased
+sampling, 4 synthetic participants x 5 trials, seed 0): success 100 % at share 0 and 65 % at
+share 1 with the obstacle (the failed trials end in the hover segment (1,2,3), the traverse
+(1,3) or the descent (1,2)); 100 % at both shares without it. Without the obstacle no plausible
+choice of this task dooms a later segment: every constraint set leaves the height (or the hand's
+horizontal position) free and the arm's elbow and wrist branches connect within each set
+(measured by planning between IK solutions of each branch at the hover and the pour start); only
+postures with the shoulder near its joint limit (right_j1 near -3.8 rad) were not joined within
+the planner's budget, and no demonstrator reaches those.
+
 **Validity.** Every configuration is within the joint limits (the projection enforces them) and
 is checked collision-free in the pouring scene with a SceneGraphCollisionChecker over the
 robot and the held cup (model instances "sawyer" and "cup"). An attempt that fails (IK does not
@@ -94,6 +119,7 @@ from ipd_drake.domains.pouring.scene import (
     ROBOT_MODEL_INSTANCES,
 )
 from ipd_drake.lfd.demonstrations import Demonstration
+from ipd_drake.lfd.synthetic import misleading_flags
 from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
 from ipd_drake.manifolds.tsr import Tsr, rotation_from_quaternion_xyzw
@@ -263,6 +289,16 @@ class PouringDemonstratorOptions:
     # Attempts per demonstration before giving up.
     max_attempts: int = 5
 
+    # ---------------------------------------------------------------- misleading demonstrations
+    # Share in [0, 1] of the demonstrations of one call that mislead (the first
+    # ``misleading_count`` of them, :func:`ipd_drake.lfd.synthetic.misleading_flags`):
+    # dimensionless. A misleading demonstration hovers with the cup turned about the vertical by
+    # ``misleading_twist_deg`` (see the module docstring); every other choice is the honest one.
+    misleading_share: float = 0.0
+    # The extra rotation of the cup about the world vertical at the hover of a misleading
+    # demonstration (deg; negative = clockwise seen from above).
+    misleading_twist_deg: float = -90.0
+
     def validate(self) -> None:
         """Raises ValueError naming the first out-of-range field."""
         positive = ["rate_hz", "lift_speed_m_s", "traverse_speed_m_s", "descent_speed_m_s",
@@ -271,7 +307,7 @@ class PouringDemonstratorOptions:
                     "ik_tolerance_m", "ik_tolerance_rad", "max_joint_step_rad"]
         integers = {"ik_max_iterations": 1, "max_attempts": 1}
         unsigned = {"cruise_height_m", "lift_x_m", "lift_y_m", "via_x_m", "via_y_m",
-                    "via_rise_m", "hover_height_m", "pour_height_m"}
+                    "via_rise_m", "hover_height_m", "pour_height_m", "misleading_twist_deg"}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if f.name == "check_collisions":
@@ -297,6 +333,9 @@ class PouringDemonstratorOptions:
                                  f"{value!r}")
         if self.pour_tilt_deg <= self.pour_tilt_spread_deg * self.route_variation:
             raise ValueError("pour_tilt_deg must exceed pour_tilt_spread_deg * route_variation")
+        if self.misleading_share > 1:
+            raise ValueError(f"PouringDemonstratorOptions.misleading_share must be in [0, 1], "
+                             f"got {self.misleading_share!r}")
         if self.wobble_min_period_s > self.wobble_max_period_s:
             raise ValueError("wobble_min_period_s must not exceed wobble_max_period_s")
         if self.speed_warp * self.noise_level >= 1:
@@ -377,9 +416,11 @@ def generate_pouring_demonstrations(num_demos: int, *, rng: np.random.Generator,
     if num_demos == 0:
         return []
     setup = setup or PouringDemonstrationSetup(check_collisions=options.check_collisions)
+    flags = misleading_flags(int(num_demos), options.misleading_share)
     demos = [generate_pouring_demonstration(
         rng=np.random.default_rng(int(seed)), options=options, participant=participant,
-        setup=setup, metadata={"demo_index": index, "demo_seed": int(seed)})
+        setup=setup, misleading=flags[index],
+        metadata={"demo_index": index, "demo_seed": int(seed)})
         for index, seed in enumerate(seeds)]
     _logger.info(f"generated {len(demos)} synthetic pouring demonstration(s) at noise "
                  f"{options.noise_level:g}, {sum(d.num_ticks for d in demos)} ticks in all")
@@ -390,6 +431,7 @@ def generate_pouring_demonstration(*, rng: np.random.Generator,
                                    options: PouringDemonstratorOptions | None = None,
                                    participant: str = "synthetic",
                                    setup: PouringDemonstrationSetup | None = None,
+                                   misleading: bool = False,
                                    metadata: dict | None = None) -> Demonstration:
     """One synthetic pouring demonstration (see :func:`generate_pouring_demonstrations`).
 
@@ -398,6 +440,8 @@ def generate_pouring_demonstration(*, rng: np.random.Generator,
         options: demonstrator options (defaults when None).
         participant: the ``participant`` field.
         setup: kinematics and collision checker (built when None).
+        misleading: hover with the cup turned by ``options.misleading_twist_deg`` (the
+            misleading choice of the module docstring) instead of the honest twist.
         metadata: extra entries merged into the demonstration's metadata.
 
     Raises:
@@ -410,12 +454,13 @@ def generate_pouring_demonstration(*, rng: np.random.Generator,
         raise ValueError("options.check_collisions needs a setup with a collision checker")
     reasons = []
     for attempt in range(1, options.max_attempts + 1):
-        script = _Script(options, rng, setup.X_WE_start)
+        script = _Script(options, rng, setup.X_WE_start, misleading=misleading)
         q, reason = _solve_ik(script, setup, options)
         if q is not None:
             if attempt > 1:
                 _logger.debug(f"synthetic pouring demo needed {attempt} attempts: {reasons}")
             return script.demonstration(q, participant, {"attempts": attempt,
+                                                         "misleading": bool(misleading),
                                                          **(metadata or {})})
         reasons.append(reason)
     raise RuntimeError(f"no valid synthetic pouring demonstration in {options.max_attempts} "
@@ -503,8 +548,9 @@ class _Script:
     """One attempt: the random draws, the timeline, the task-space targets and annotations."""
 
     def __init__(self, options: PouringDemonstratorOptions, rng: np.random.Generator,
-                 X_WE_start: RigidTransform):
+                 X_WE_start: RigidTransform, *, misleading: bool = False):
         o = self.opt = options
+        self.misleading = bool(misleading)
         noise = self.noise = float(options.noise_level)
         var = float(options.route_variation)
         # ---- every draw of the attempt, in a fixed order and number
@@ -694,6 +740,11 @@ class _Script:
         straighten = 1.0 - lam["lift"]
         psi = (self.psi0 + (math.radians(self.route["twist_deg"]) - self.psi0) * lam["lift"]
                + w[2])
+        if self.misleading:
+            # The misleading choice: turned about the vertical during the traverse, back to the
+            # honest twist during the descent.
+            psi = psi + math.radians(self.opt.misleading_twist_deg) * (
+                lam["traverse"] - lam["descent"])
         pour = -math.radians(self.route["pour_tilt_deg"]) * lam["pour"]
         tilt_bias = np.radians(self.route["tilt_bias_deg"])
         tilt_x = w[0] + tilt_bias[0] * fade_in

@@ -173,3 +173,103 @@ def test_options_and_arguments_are_checked():
         options = dataclasses.replace(mut.PouringDemonstratorOptions(), **{field: value})
         with pytest.raises(ValueError, match=field.split("_")[0]):
             options.validate()
+
+
+# ----------------------------------------------------------------------------- misleading
+def _flange_yaw_deg(kinematics, q) -> float:
+    """Heading (deg, about world z) of right_hand's z axis, the direction the cup sits in."""
+    z_axis = kinematics.X_WE(q).rotation().matrix()[:, 2]
+    return math.degrees(math.atan2(z_axis[1], z_axis[0]))
+
+
+def _tick_of(demo, event: str) -> int:
+    t = demo.metadata["toggle_times_s"][mut.TOGGLE_EVENTS.index(event)]
+    return int(np.searchsorted(demo.times, t))
+
+
+@pytest.fixture(scope="module")
+def honest_and_misleading(setup):
+    honest = mut.generate_pouring_demonstrations(3, rng=np.random.default_rng(3), options=NOISY,
+                                                 setup=setup)
+    misleading = mut.generate_pouring_demonstrations(
+        3, rng=np.random.default_rng(3), setup=setup,
+        options=dataclasses.replace(NOISY, misleading_share=1.0))
+    # A redrawn attempt draws new numbers: only twins that took the same attempts compare (with
+    # this seed, the first honest demonstration needs 2 attempts and its misleading twin 3).
+    pairs = [(h, m) for h, m in zip(honest, misleading, strict=True)
+             if h.metadata["attempts"] == m.metadata["attempts"]]
+    assert len(pairs) >= 2
+    return pairs
+
+
+def test_share_zero_is_the_default_demonstrator_bit_for_bit(setup, noisy_demos):
+    again = mut.generate_pouring_demonstrations(
+        3, rng=np.random.default_rng(1), setup=setup,
+        options=dataclasses.replace(NOISY, misleading_share=0.0))
+    for a, b in zip(noisy_demos, again, strict=True):
+        _assert_identical(a, b)
+        assert a.metadata["misleading"] is False
+
+
+def test_misleading_demonstrations_are_the_first_misleading_count(setup):
+    from ipd_drake.lfd.synthetic import misleading_count
+
+    options = dataclasses.replace(NOISE_FREE, misleading_share=0.67)
+    demos = mut.generate_pouring_demonstrations(3, rng=np.random.default_rng(0),
+                                                options=options, setup=setup)
+    flags = [d.metadata["misleading"] for d in demos]
+    assert flags == [True, True, False]
+    assert sum(flags) == misleading_count(3, 0.67)
+    again = mut.generate_pouring_demonstrations(3, rng=np.random.default_rng(0),
+                                                options=options, setup=setup)
+    for a, b in zip(demos, again, strict=True):
+        _assert_identical(a, b)
+    assert [d.constraint_sequence() for d in demos] == [SEQUENCE] * 3
+
+
+def test_misleading_demonstration_is_the_same_person_with_the_cup_turned(
+        kinematics, honest_and_misleading):
+    """Same draws (route, timeline, toggles); at the hover the cup sits a quarter turn
+    clockwise of the honest one's (flange toward world -y, the wrist trailing on the start
+    side); from the pour start on, the same hand poses."""
+    for honest, misleading in honest_and_misleading:
+        assert honest.metadata["misleading"] is False and misleading.metadata["misleading"]
+        assert np.array_equal(honest.times, misleading.times)
+        assert honest.active_constraints == misleading.active_constraints
+        for key in ("route", "toggle_times_s", "move_start_times_s", "route_points_m"):
+            assert honest.metadata[key] == misleading.metadata[key], key
+        for event in ("2 on", "3 off"):  # the hover: (1,3)->(1,2,3) and (1,2,3)->(1,2)
+            i = _tick_of(honest, event)
+            turn = _flange_yaw_deg(kinematics, misleading.configurations[i]) - \
+                _flange_yaw_deg(kinematics, honest.configurations[i])
+            # (the tilt wobble, the same in both, moves the heading of a tilted axis a little)
+            assert (turn + 180.0) % 360.0 - 180.0 == pytest.approx(-90.0, abs=5.0)
+            np.testing.assert_allclose(kinematics.p_WE(misleading.configurations[i]),
+                                       kinematics.p_WE(honest.configurations[i]), atol=1e-3)
+        for i in (_tick_of(honest, "1 off"), honest.num_ticks - 1):  # pour start, pour end
+            X_h = kinematics.X_WE(honest.configurations[i])
+            X_m = kinematics.X_WE(misleading.configurations[i])
+            np.testing.assert_allclose(X_m.translation(), X_h.translation(), atol=1e-3)
+            np.testing.assert_allclose(X_m.rotation().matrix(), X_h.rotation().matrix(),
+                                       atol=1e-3)
+        before = honest.times < honest.metadata["move_start_times_s"]["traverse"]
+        assert before.sum() > 20  # up to the traverse (the lift, "3 on"): untouched
+        assert np.array_equal(honest.configurations[before], misleading.configurations[before])
+
+
+def test_misleading_share_is_checked():
+    for value in (-0.1, 1.5, math.nan):
+        options = dataclasses.replace(mut.PouringDemonstratorOptions(), misleading_share=value)
+        with pytest.raises(ValueError, match="misleading_share"):
+            options.validate()
+
+
+def test_evaluation_config_share_reaches_the_synthetic_participants():
+    from ipd_drake.domains.pouring.experiment import PouringEvaluationConfig, synthetic_participants
+
+    config = PouringEvaluationConfig(synthetic_participants=1,
+                                     synthetic_demos_per_participant=2,
+                                     synthetic_noise_level=0.0, synthetic_misleading_share=0.5)
+    (demos,) = synthetic_participants(config).values()
+    assert [d.metadata["misleading"] for d in demos] == [True, False]
+    assert demos[0].metadata["options"]["misleading_share"] == 0.5
