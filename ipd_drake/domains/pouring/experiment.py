@@ -259,7 +259,9 @@ def synthetic_participants(config: EvaluationConfig) -> dict[str, list[Demonstra
         rng = np.random.default_rng(np.random.SeedSequence([seed, _SYNTHETIC_STREAM, k]))
         found[name] = generate_pouring_demonstrations(
             config.synthetic_demos_per_participant, rng=rng, participant=name,
-            options=PouringDemonstratorOptions(noise_level=config.synthetic_noise_level))
+            options=PouringDemonstratorOptions(
+                noise_level=config.synthetic_noise_level,
+                misleading_share=config.synthetic_misleading_share))
     return found
 
 
