@@ -74,13 +74,14 @@ the whole demonstration passes the checks above. The choice hurts only where the
 hover points to the nearest valid arm postures, and from those the planner often finds no way on
 within the same sets. Measured with ``scripts/probe_pouring_misleading.py`` (OO, biased
 sampling, 4 synthetic participants x 5 trials, seed 0): success 100 % at share 0 and 65 % at
-share 1 with the obstacle (the failed trials end in the hover segment (1,2,3), the traverse
-(1,3) or the descent (1,2)); 100 % at both shares without it. Without the obstacle no plausible
-choice of this task dooms a later segment: every constraint set leaves the height (or the hand's
-horizontal position) free and the arm's elbow and wrist branches connect within each set
-(measured by planning between IK solutions of each branch at the hover and the pour start); only
-postures with the shoulder near its joint limit (right_j1 near -3.8 rad) were not joined within
-the planner's budget, and no demonstrator reaches those.
+share 1 with the obstacle (the failed trials stop in the hover segment (1,2,3), the traverse
+(1,3) or the descent (1,2), mostly at the planner's per-segment time limit, so the rate moves a
+little with the machine's load); 100 % at both shares without it. Without the obstacle no
+plausible choice of this task dooms a later segment: every constraint set leaves the height (or
+the hand's horizontal position) free and the arm's elbow and wrist branches connect within each
+set (measured by planning between IK solutions of each branch at the hover and the pour start);
+only postures with the shoulder near its joint limit (right_j1 near -3.8 rad) were not joined
+within the planner's budget, and no demonstrator reaches those.
 
 **Validity.** Every configuration is within the joint limits (the projection enforces them) and
 is checked collision-free in the pouring scene with a SceneGraphCollisionChecker over the
