@@ -24,8 +24,10 @@ dataclasses a config nests) does not use ``from __future__ import annotations``:
 import dataclasses
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from ipd_drake import atomic
@@ -153,6 +155,45 @@ class EvaluationConfig:
     def synthetic_base_seed(self) -> int:
         """The synthetic demonstrators' seed."""
         return self.seed if self.synthetic_seed is None else self.synthetic_seed
+
+    def synthetic_demonstrators(self, generate: Callable[[str, np.random.Generator], list], *,
+                                stream: int) -> dict[str, list]:
+        """``synthetic_participants`` demonstrators "synthetic_1", ...: one generator each,
+        seeded by (the synthetic seed, the domain's ``stream``, the participant's index), so a
+        participant is the same person whatever the number of participants.
+
+        Args:
+            generate: ``(name, rng) -> demonstrations`` of one participant.
+            stream: the domain's seed offset (its streams differ from the trials').
+        """
+        seed = self.synthetic_base_seed()
+        return {f"synthetic_{k + 1}": generate(
+                    f"synthetic_{k + 1}",
+                    np.random.default_rng(np.random.SeedSequence([seed, stream, k])))
+                for k in range(self.synthetic_participants)}
+
+    def load_demonstrations(self, *, domain: str, published_format: str | None, rules,
+                            synthetic: Callable[["EvaluationConfig"], dict]) -> dict[str, list]:
+        """Demonstrations per participant: from ``demos`` (the published format or ours), else
+        the domain's ``synthetic(config)``; checked with the domain's ``rules`` as they load
+        (the one validation ``demos inspect`` applies), then ``participants`` selected.
+
+        Raises:
+            DemonstrationFormatError: a file breaks a rule (names the file and the field).
+            ValueError: no demonstrations, or an unknown participant.
+        """
+        from ipd_drake.lfd.importers import load_participants, select_participants
+        from ipd_drake.lfd.validation import check_demonstrations
+
+        if self.demos:
+            found = load_participants(self.demos, domain=domain,
+                                      published_format=published_format, rules=rules)
+        else:
+            found = synthetic(self)
+            for demos in found.values():
+                check_demonstrations(demos, rules)
+        return select_participants(found, self.participants,
+                                   source=self.demos or "synthetic demonstrations")
 
     def validate(self) -> None:
         """Raises ConfigError naming the first invalid field."""

@@ -44,7 +44,6 @@ from ipd_drake.evaluation.trials import (
     trial_keys,
 )
 from ipd_drake.lfd.demonstrations import Demonstration
-from ipd_drake.lfd.importers import load_participants, select_participants
 from ipd_drake.lfd.keyframes import KeyframeModel, KeyframeModelOptions, fit_keyframe_model
 from ipd_drake.planning.cbirrt import CbirrtOptions
 from ipd_drake.planning.segment import SmoothingOptions
@@ -251,36 +250,25 @@ def build_task(config: PouringEvaluationConfig,
 
 
 def synthetic_participants(config: EvaluationConfig) -> dict[str, list[Demonstration]]:
-    """Built-in synthetic pouring demonstrators, one seeded generator per participant."""
-    found = {}
-    seed = config.synthetic_base_seed()
-    for k in range(config.synthetic_participants):
-        name = f"synthetic_{k + 1}"
-        rng = np.random.default_rng(np.random.SeedSequence([seed, _SYNTHETIC_STREAM, k]))
-        found[name] = generate_pouring_demonstrations(
-            config.synthetic_demos_per_participant, rng=rng, participant=name,
-            options=PouringDemonstratorOptions(
-                noise_level=config.synthetic_noise_level,
-                misleading_share=config.synthetic_misleading_share))
-    return found
+    """Built-in synthetic demonstrators, one seeded generator per participant."""
+    options = PouringDemonstratorOptions(noise_level=config.synthetic_noise_level,
+                                         misleading_share=config.synthetic_misleading_share)
+
+    def generate(name: str, rng: np.random.Generator) -> list[Demonstration]:
+        return generate_pouring_demonstrations(config.synthetic_demos_per_participant, rng=rng,
+                                               participant=name, options=options)
+
+    return config.synthetic_demonstrators(generate, stream=_SYNTHETIC_STREAM)
 
 
 def load_pouring_participants(config: EvaluationConfig) -> dict[str, list[Demonstration]]:
-    """Demonstrations per participant from config.demos (or the synthetic default)."""
-    # The domain's one validation, as in ``demos inspect``: refused here, at load time.
+    """Demonstrations per participant from config.demos (or the synthetic default), checked
+    with the domain's rules as they load."""
     from ipd_drake import domains
-    from ipd_drake.lfd.validation import check_demonstrations
 
-    rules = domains.get(DOMAIN_NAME).rules()
-    if config.demos:
-        found = load_participants(config.demos, domain=DOMAIN_NAME,
-                                  published_format=PUBLISHED_FORMAT, rules=rules)
-    else:
-        found = synthetic_participants(config)
-        for demos in found.values():
-            check_demonstrations(demos, rules)
-    return select_participants(found, config.participants,
-                               source=config.demos or "synthetic demonstrations")
+    return config.load_demonstrations(domain=DOMAIN_NAME, published_format=PUBLISHED_FORMAT,
+                                      rules=domains.get(DOMAIN_NAME).rules(),
+                                      synthetic=synthetic_participants)
 
 
 @dataclasses.dataclass
