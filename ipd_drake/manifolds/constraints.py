@@ -6,6 +6,12 @@ A constraint (the :class:`ManifoldConstraint` protocol) maps a configuration ``q
 the distance past the nearest bound, ``g - clip(g, lo, hi)``, which is zero inside the band, so
 every constraint is an equality on its residual and one projection routine serves them all.
 
+The same band can also be written in **band form** (the :class:`BandForm` protocol): the smooth
+function g itself with its bounds, ``lower <= g(q) <= upper``, and g's Jacobian, which is not
+zero inside the band. Planners that need a full-rank constraint of fixed codimension (OMPL's
+atlas spaces) use it through a slack variable: g(q) - s = 0 with s held in [lower, upper]
+(:mod:`ipd_drake.planning.ompl_planners`). Every constraint of this package has one.
+
 Projection (:func:`project`) is the Jacobian pseudo-inverse / damped-least-squares iteration used
 by CBiRRT2 (Berenson et al., 2011) and by the paper's Domain I protocol.
 """
@@ -61,6 +67,51 @@ class ManifoldConstraint(Protocol):
         ...
 
 
+@runtime_checkable
+class BandForm(Protocol):
+    """The smooth form of a constraint: ``band_lower <= band_value(q) <= band_upper`` row by row.
+
+    It describes the same set as the constraint's residual (the residual is zero exactly where
+    every row is within its bounds, up to rounding) with a function g that is smooth across the
+    band, so its Jacobian has full rank where the residual's is zero. A row with equal bounds
+    is an equality g(q) = bound. Infinite bounds mean one-sided rows.
+    """
+
+    @property
+    def band_lower(self) -> np.ndarray:
+        """(m,) lower bounds of g (-inf allowed), in g's units."""
+        ...
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        """(m,) upper bounds of g (+inf allowed), in g's units."""
+        ...
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        """(m,) tolerance on g past a bound, in g's units: ``g <= upper + band_tolerance`` is
+        the residual's ``|value| <= tolerance`` at that bound."""
+        ...
+
+    def band_value(self, q: np.ndarray) -> np.ndarray:
+        """(m,) g(q)."""
+        ...
+
+    def band_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(m, nq) derivative of g at q."""
+        ...
+
+
+def band_violation(constraint: BandForm, q: np.ndarray) -> float:
+    """max_i (distance of g_i(q) past its bounds) / band_tolerance_i; 0 inside every band."""
+    lower, upper = constraint.band_lower, constraint.band_upper
+    if lower.size == 0:
+        return 0.0
+    g = constraint.band_value(q)
+    past = np.maximum(lower - g, 0.0) + np.maximum(g - upper, 0.0)
+    return float(np.max(past / constraint.band_tolerance))
+
+
 def is_satisfied(constraint: ManifoldConstraint, q: np.ndarray, *, scale: float = 1.0) -> bool:
     """True when every |residual component| <= scale * tolerance."""
     if constraint.codim == 0:
@@ -97,6 +148,15 @@ class Unconstrained:
         return np.zeros(0)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros((0, self._nq))
+
+    # band form (:class:`BandForm`): no rows
+    band_lower = band_upper = band_tolerance = property(lambda self: np.zeros(0))
+
+    def band_value(self, q: np.ndarray) -> np.ndarray:
+        return np.zeros(0)
+
+    def band_jacobian(self, q: np.ndarray) -> np.ndarray:
         return np.zeros((0, self._nq))
 
     def __repr__(self) -> str:
@@ -136,8 +196,34 @@ class StackedConstraint:
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         return np.vstack([c.jacobian(q) for c in self.constraints])
 
+    # band form (:class:`BandForm`), stacked; every member must have one
+    @property
+    def band_lower(self) -> np.ndarray:
+        return np.concatenate([_band(c).band_lower for c in self.constraints])
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        return np.concatenate([_band(c).band_upper for c in self.constraints])
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        return np.concatenate([_band(c).band_tolerance for c in self.constraints])
+
+    def band_value(self, q: np.ndarray) -> np.ndarray:
+        return np.concatenate([_band(c).band_value(q) for c in self.constraints])
+
+    def band_jacobian(self, q: np.ndarray) -> np.ndarray:
+        return np.vstack([_band(c).band_jacobian(q) for c in self.constraints])
+
     def __repr__(self) -> str:
         return f"StackedConstraint({list(self.constraints)!r})"
+
+
+def _band(constraint) -> BandForm:
+    if not isinstance(constraint, BandForm):
+        raise TypeError(f"{constraint!r} has no band form (band_lower, band_upper, "
+                        "band_tolerance, band_value, band_jacobian)")
+    return constraint
 
 
 def combine(constraints: Sequence[ManifoldConstraint], ambient_dim: int) -> ManifoldConstraint:

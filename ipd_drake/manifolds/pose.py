@@ -21,6 +21,14 @@ Residuals (every one reports ``row_kinds``, "position" (m) or "angle" (rad) per 
 * :class:`TiltConeResidual`: a body axis within a cone around A's z (an upright cup);
 * :class:`HorizontalDiscResidual`: F's origin within a disc in A's x-y plane.
 
+Each residual also has a **band form** (:class:`~ipd_drake.manifolds.constraints.BandForm`,
+here over the pose: ``band_value(X_AF)`` and ``band_value_and_rate(X_AF)``): a smooth g with
+``band_lower <= g <= band_upper`` where the residual is zero. The TSR rows' g is the
+displacement coordinate itself (p_TE' and roll, pitch, yaw, each angle taken within pi of its
+arc's centre); the cone's is 1 - cos(tilt) = 1 - a_z; the disc's is rho^2. A
+:class:`FrameConstraint` stacks them over q. Their tolerances are the residual's at the bound,
+converted to g's units.
+
 :class:`TsrConstraint` is the constraint of one TSR or of a :class:`~ipd_drake.manifolds.tsr.
 TsrSet`, and :func:`project_to_tsr` projects a configuration onto a constraint with
 :func:`ipd_drake.manifolds.constraints.project` inside the joint limits (the CBiRRT2
@@ -36,7 +44,12 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ipd_drake.manifolds.constraints import ProjectionOptions, ProjectionResult, project
+from ipd_drake.manifolds.constraints import (
+    ProjectionOptions,
+    ProjectionResult,
+    project,
+    wrap_angle,
+)
 from ipd_drake.manifolds.tsr import DIMENSION_NAMES, Tsr, TsrSet
 
 _logger = logging.getLogger(__name__)
@@ -133,6 +146,43 @@ class TsrResidual:
         return (evaluation.displacement[self._rows_index],
                 self.tsr.displacement_rate_matrix(evaluation, self.rows))
 
+    # band form: the displacement coordinates of the bounded rows, within the TSR's bounds
+    @property
+    def band_lower(self) -> np.ndarray:
+        return self.tsr.bounds[self._rows_index, 0]
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        return self.tsr.bounds[self._rows_index, 1]
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        return self._tolerance
+
+    def band_value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        """(codim,) x, y, z of p_TE' (m) and roll, pitch, yaw (rad) of the bounded rows.
+
+        An angle is taken within pi of its arc's centre (so it is continuous across the arc),
+        in the rpy representation the displacement used.
+        """
+        evaluation = self._evaluate(X_WE_matrix)
+        coordinates = tuple(evaluation.p_TE) + tuple(evaluation.rpy)
+        bounds = self.tsr.bounds
+        out = []
+        for i in self.rows:
+            if i < 3:
+                out.append(coordinates[i])
+            else:
+                centre = 0.5 * (bounds[i, 0] + bounds[i, 1])
+                out.append(centre + wrap_angle(coordinates[i] - centre))
+        return np.array(out)
+
+    def band_value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The band value and its (codim, 6) rate w.r.t. V_WE (no band slopes)."""
+        evaluation = self._evaluate(X_WE_matrix)
+        return (self.band_value(X_WE_matrix),
+                self.tsr.displacement_rate_matrix(evaluation, self.rows, band_slopes=False))
+
     def __repr__(self) -> str:
         return f"TsrResidual({self.tsr!r})"
 
@@ -193,6 +243,42 @@ class TiltConeResidual:
             return np.array([excess]), rate
         return np.zeros(1), rate
 
+    # band form: g = 1 - cos(tilt) = 1 - a_z in [0, 1 - cos(bound)], smooth everywhere (its
+    # gradient vanishes only at zero tilt, on the band's lower bound, where the slack keeps the
+    # augmented Jacobian full rank). A zero bound is the equality tilt = 0, kept as it is.
+    @property
+    def band_lower(self) -> np.ndarray:
+        return np.zeros(1)
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        return np.array([0.0 if self.bound_rad <= 0.0 else 1.0 - math.cos(self.bound_rad)])
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        tol = float(self._tolerance[0])
+        if self.bound_rad <= 0.0:
+            return np.array([tol])
+        return np.array([math.cos(self.bound_rad) - math.cos(min(self.bound_rad + tol,
+                                                                 math.pi))])
+
+    def band_value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        if self.bound_rad <= 0.0:
+            return np.array([self.tilt(X_WE_matrix)[0]])
+        return np.array([1.0 - float(X_WE_matrix[2, :3] @ self.axis_E)])
+
+    def band_value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g and its (1, 6) rate: d(1 - a_z)/dt = -(w x a)_z = -a_y w_x + a_x w_y."""
+        tilt, ax, ay = self.tilt(X_WE_matrix)
+        rate = np.zeros((1, 6))
+        if self.bound_rad <= 0.0:
+            s = math.hypot(ax, ay)
+            if s > 1e-12:
+                rate[0, 0], rate[0, 1] = -ay / s, ax / s
+            return np.array([tilt]), rate
+        rate[0, 0], rate[0, 1] = -ay, ax
+        return self.band_value(X_WE_matrix), rate
+
     def __repr__(self) -> str:
         return f"TiltConeResidual(bound={self.bound_rad:g} rad)"
 
@@ -238,6 +324,39 @@ class HorizontalDiscResidual:
             rate[0, 4] = dy / rho
             return np.array([rho - self.radius_m]), rate
         return np.zeros(1), rate
+
+    # band form: g = rho^2 in [0, radius^2] (m^2), smooth at the centre where rho is not. A
+    # zero radius is the equality rho = 0, kept as it is.
+    @property
+    def band_lower(self) -> np.ndarray:
+        return np.zeros(1)
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        return np.array([self.radius_m ** 2])
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        tol = float(self._tolerance[0])
+        if self.radius_m <= 0.0:
+            return np.array([tol])
+        return np.array([(self.radius_m + tol) ** 2 - self.radius_m ** 2])
+
+    def band_value(self, X_WE_matrix: np.ndarray) -> np.ndarray:
+        dx, dy = self.offset(X_WE_matrix)
+        return np.array([math.hypot(dx, dy) if self.radius_m <= 0.0 else dx * dx + dy * dy])
+
+    def band_value_and_rate(self, X_WE_matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g and its (1, 6) rate: d(rho^2)/dt = 2 dx v_x + 2 dy v_y."""
+        dx, dy = self.offset(X_WE_matrix)
+        rate = np.zeros((1, 6))
+        if self.radius_m <= 0.0:
+            rho = math.hypot(dx, dy)
+            if rho > 0.0:
+                rate[0, 3], rate[0, 4] = dx / rho, dy / rho
+            return np.array([rho]), rate
+        rate[0, 3], rate[0, 4] = 2.0 * dx, 2.0 * dy
+        return np.array([dx * dx + dy * dy]), rate
 
     def __repr__(self) -> str:
         return f"HorizontalDiscResidual(centre={self.centre_xy}, radius={self.radius_m:g} m)"
@@ -337,6 +456,37 @@ class FrameConstraint:
         pairs = [r.value_and_rate(M) for r in self.residuals]
         return (np.concatenate([p[0] for p in pairs]),
                 np.vstack([p[1] for p in pairs]) @ J)
+
+    # band form (:class:`~ipd_drake.manifolds.constraints.BandForm`): the residuals' own,
+    # stacked; every residual must have one (all of this module's do)
+    def _band_residuals(self):
+        for r in self.residuals:
+            if not hasattr(r, "band_value_and_rate"):
+                raise TypeError(f"{r!r} has no band form")
+        return self.residuals
+
+    @property
+    def band_lower(self) -> np.ndarray:
+        return np.concatenate([r.band_lower for r in self._band_residuals()])
+
+    @property
+    def band_upper(self) -> np.ndarray:
+        return np.concatenate([r.band_upper for r in self._band_residuals()])
+
+    @property
+    def band_tolerance(self) -> np.ndarray:
+        return np.concatenate([r.band_tolerance for r in self._band_residuals()])
+
+    def band_value(self, q: np.ndarray) -> np.ndarray:
+        """(codim,) the residuals' band values g at q (nq,)."""
+        M = self._pose(q)
+        return np.concatenate([r.band_value(M) for r in self._band_residuals()])
+
+    def band_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """(codim, nq) analytic derivative of :meth:`band_value`."""
+        M = self._pose(q)
+        J = self._jacobian(q)
+        return np.vstack([r.band_value_and_rate(M)[1] for r in self._band_residuals()]) @ J
 
     def __repr__(self) -> str:
         label = f"{self.name!r}, " if self.name else ""

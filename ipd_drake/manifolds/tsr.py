@@ -280,18 +280,22 @@ class Tsr:
         return TsrEvaluation(np.array(out), (x, y, z), rpy, X_WE_matrix)
 
     def displacement_rate_matrix(self, evaluation: TsrEvaluation,
-                                 rows: Sequence[int] = range(6)) -> np.ndarray:
+                                 rows: Sequence[int] = range(6), *,
+                                 band_slopes: bool = True) -> np.ndarray:
         """d(displacement)/dt as a linear map of E's spatial velocity [w_WE; v_WE] (in W).
 
         The translation rows are R_TW * (v_WE + w_WE x r_W), the velocity of E''s origin rotated
         into T (r_W = R_WE * p_EE', from E's origin to E''s); the rotation rows are
         N(rpy) * R_TW * w_WE with N the rpy rate map (:func:`rpy_rate_matrix`). Each row is
         multiplied by its band slope (0 inside the band, 1 outside), so the rows of satisfied
-        bounds are zero.
+        bounds are zero; with ``band_slopes=False`` they are not: the rate of the displacement
+        coordinates themselves (p_TE' and the rpy of the evaluated representation), which is
+        what the band form of :class:`~ipd_drake.manifolds.pose.TsrResidual` needs.
 
         Args:
             evaluation: from :meth:`evaluate_matrix` at the pose of interest.
             rows: the displacement rows wanted, in order (default all six).
+            band_slopes: multiply by the band slopes (zero rows inside the band).
 
         Returns:
             (len(rows), 6) matrix; columns: angular velocity (3), then translational (3).
@@ -302,7 +306,7 @@ class Tsr:
         trans_cols = None
         rot_rows = None
         for i in rows:
-            if not d[i]:
+            if band_slopes and not d[i]:
                 out.append([0.0] * 6)
             elif i < 3:
                 if trans_cols is None:
