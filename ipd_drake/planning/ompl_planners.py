@@ -339,6 +339,18 @@ class OmplPlanner:
         space.setup()
         setup = og.SimpleSetup(info)
         setup.setStateValidityChecker(state_valid)
+        validator = None
+        if self.space != "tangent-bundle":
+            # OMPL's ConstrainedMotionValidator never checks a motion's end state (its geodesic
+            # stops within delta of it), so RRTConnect's start tree can gain invalid vertices.
+            inner = ob.ConstrainedMotionValidator(info)
+
+            class EndCheckedMotionValidator(ob.MotionValidator):
+                def checkMotion(self, s1, s2, *last_valid):
+                    return state_valid(s2) and inner.checkMotion(s1, s2, *last_valid)
+
+            validator = EndCheckedMotionValidator(info)
+            info.setMotionValidator(validator)
         s, g = space.allocState(), space.allocState()
         s.copy(form.lift(ends[0]).tolist())
         g.copy(form.lift(ends[1]).tolist())
@@ -347,7 +359,7 @@ class OmplPlanner:
                 space.anchorChart(s)
                 space.anchorChart(g)
             except RuntimeError as e:  # "manifold looks degenerate here"
-                del setup, info, space, ambient, ompl_constraint, s, g
+                del setup, info, space, ambient, ompl_constraint, s, g, validator
                 gc.collect()
                 return failure(f"OMPL: {e}")
         setup.setStartAndGoalStates(s, g)
@@ -381,7 +393,7 @@ class OmplPlanner:
         else:
             result = PlanResult(True, path, "", 0, elapsed, (0, 0))
         # Break the Python <-> C++ reference cycles before the next plan.
-        del setup, planner, info, space, ambient, ompl_constraint, s, g
+        del setup, planner, info, space, ambient, ompl_constraint, s, g, validator
         gc.collect()
         _logger.debug(f"{self.name}: {'ok' if result.success else result.reason} in "
                       f"{elapsed:.3f} s")
