@@ -3,45 +3,46 @@
 
 The problem is the wall scene (``models/scenes/sawyer_wall.dmd.yaml``): the Sawyer holds a cup
 and carries it, upright, from one side of a wall on the table to the other
-(``ipd_drake.robots.wall_scene.WALL_START_Q`` -> ``WALL_GOAL_Q``). Planners:
+(``ipd_drake.robots.wall_scene.WALL_START_Q`` -> ``WALL_GOAL_Q``). Planners, all built by
+:func:`ipd_drake.planning.segment.make_segment_planner` (what ``evaluate pouring
+--segment-planner`` uses) and given the same :class:`~ipd_drake.planning.segment.SegmentCallables`
+from :func:`ipd_drake.robots.primitives.make_primitives` (projection by
+:func:`ipd_drake.manifolds.constraints.project`, collision by the SceneGraphCollisionChecker):
 
-* ``cbirrt``: :func:`ipd_drake.planning.cbirrt.cbirrt` with the callables of
-  :func:`ipd_drake.robots.primitives.make_primitives` (projection by
-  :func:`ipd_drake.manifolds.constraints.project`, collision by the SceneGraphCollisionChecker).
-* ``ompl-pj``: OMPL 2.0.1 ``ProjectedStateSpace`` + ``RRTConnect``.
-* ``ompl-tb``: OMPL 2.0.1 ``TangentBundleStateSpace`` + ``RRTConnect`` (range = rho_s, as
-  OMPL's ConstrainedPlanningCommon demo does for atlas-type spaces).
-* ``cbirrt-band`` (extra, not in the ratios): ours with the upright *band* of the real task
-  (tilt <= ``--band-deg``), which OMPL cannot express.
+* ``cbirrt``: our CBiRRT2 (:func:`ipd_drake.planning.cbirrt.cbirrt`).
+* ``ompl-projected``, ``ompl-atlas``, ``ompl-tangent-bundle``: OMPL 2.0.1's RRTConnect in its
+  ``ProjectedStateSpace``, ``AtlasStateSpace`` and ``TangentBundleStateSpace``, through the
+  package's adapter :class:`ipd_drake.planning.ompl_planners.OmplPlanner` (its constraint calls
+  the very :class:`~ipd_drake.manifolds.pose.TsrConstraint` our planner projects onto, its
+  validity check our joint limits and ``is_valid_fn``).
+* ``<planner>-band`` (extras, not in the ratios; ``cbirrt-band`` runs by default): the same
+  planner on the upright *band* of the real task (tilt <= ``--band-deg``); the OMPL adapters
+  plan it through slack variables (see :mod:`ipd_drake.planning.ompl_planners`).
 
-Same problem for all: OMPL gets an ``ob.Constraint`` subclass whose ``function``/``jacobian`` call
-the very :class:`~ipd_drake.manifolds.pose.TsrConstraint` our planner projects onto, and a state
-validity checker that calls our ``is_valid_fn`` (joint limits + CheckConfigCollisionFree).
-
-Band -> equality. OMPL needs an equality constraint F(q) = 0 of fixed codimension (it builds
-tangent spaces from the Jacobian's null space). Our upright TSR is a band (roll, pitch of the cup
-frame within +-theta, yaw and position free); its residual is zero with a zero Jacobian inside
-the band, which OMPL cannot use. For the comparison both planners therefore use the same TSR
-with theta = 0: a codim-2 equality F(q) = (roll, pitch) of the cup frame (rad). OMPL accepts a
-state when ||F||_2 <= tol (``--tolerance``); our projection stops when every |F_i| <= tol/sqrt(2),
-which implies ||F||_2 <= tol: every vertex of either planner satisfies the same bound.
+The comparison (the ratios) is on an equality: the same TSR with theta = 0, a codim-2 equality
+F(q) = (roll, pitch) of the cup frame (rad). OMPL accepts a state when ||F||_2 <= tol
+(``--tolerance``: the adapter divides F by a row tolerance of tol and uses OMPL's tolerance 1);
+our projection stops when every |F_i| <= tol/sqrt(2), which implies ||F||_2 <= tol: every vertex
+of either planner satisfies the same bound.
 
 Resolutions: OMPL's geodesic step ``delta`` = our checker's ``edge_step_size`` (both 0.05 rad):
 OMPL projects and collision-checks every delta along its edges; ours projects each
 ``--step-size`` vertex and collision-checks the straight edge between vertices every 0.05 rad
 (so our edges are on the manifold only at their ends; the script reports the worst tilt along
-them). RRTConnect's range for ompl-pj is OMPL's default (0.2 x the space's extent) unless
-``--ompl-range`` is given. No path simplification for anyone.
+them). RRTConnect's range for ompl-projected is our ``--step-size`` unless ``--ompl-range`` is
+given; the atlas spaces use their rho_s. OMPL's path is its geodesic interpolation (about delta
+apart, so its vertex count is not comparable with ours), which the adapter checks with our
+callables. No path simplification for anyone.
 
-Seeding: ours from ``numpy.random.default_rng(seed)``; OMPL through ``ompl.util.RNG.setSeed(seed)``
-before each run, with fresh space/planner objects (OMPL logs "Random number generation already
-started" when re-seeded in one process, yet the runs are reproducible: ``--test`` checks it).
-Only the wall-clock limit makes runs non-deterministic.
+Seeding: every planner takes ``numpy.random.default_rng(seed)``; the adapter seeds OMPL's
+generator from it before each run, with fresh space/planner objects, so runs are reproducible
+(``--test`` checks it). Only the wall-clock limit makes runs non-deterministic.
 
 Usage::
 
     python scripts/bench_segment_planner.py            # 20 seeds, 10 s per run
     python scripts/bench_segment_planner.py --seeds 5 --time-limit 5
+    python scripts/bench_segment_planner.py --planners ompl-atlas-band,cbirrt-band
     python scripts/bench_segment_planner.py --test     # smoke mode: 2 seeds, short limits
 
 OMPL is an optional dependency (``pip install -e .[bench]``, i.e. ompl==2.0.1); without it
@@ -52,7 +53,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import gc
 import importlib.util
 import math
 import os
@@ -65,15 +65,17 @@ import numpy as np
 from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint
 from ipd_drake.manifolds.tsr import Tsr
-from ipd_drake.planning.cbirrt import CbirrtOptions, cbirrt
+from ipd_drake.planning.cbirrt import CbirrtOptions
+from ipd_drake.planning.segment import SEGMENT_PLANNERS, SegmentCallables, make_segment_planner
 from ipd_drake.planning.smoothing import path_length
 from ipd_drake.robots import held_objects, primitives, sawyer, scenes, wall_scene
 
 OURS = "cbirrt"
-OURS_BAND = "cbirrt-band"
-OMPL_PJ = "ompl-pj"
-OMPL_TB = "ompl-tb"
-ALL_PLANNERS = (OURS, OMPL_PJ, OMPL_TB, OURS_BAND)
+OMPL_PLANNERS = tuple(name for name in SEGMENT_PLANNERS if name.startswith("ompl"))
+BAND = "-band"
+OURS_BAND = OURS + BAND
+ALL_PLANNERS = SEGMENT_PLANNERS + tuple(name + BAND for name in SEGMENT_PLANNERS)
+DEFAULT_PLANNERS = SEGMENT_PLANNERS + (OURS_BAND,)
 
 
 @dataclasses.dataclass
@@ -88,8 +90,8 @@ class RunRecord:
     # Joint-space length of the path through its vertices (rad).
     path_length: float = math.nan
     num_vertices: int = 0
-    # Worst ||F||_2 (rad) at the path's vertices, and along its edges (ours: straight edges
-    # sampled every edge step; OMPL: its geodesic interpolation, path.interpolate()).
+    # Worst ||F||_2 (rad) at the path's vertices, and along its straight edges sampled every
+    # edge step (OMPL's vertices are its geodesic interpolation, about delta apart).
     max_vertex_violation: float = math.nan
     max_edge_violation: float = math.nan
     # Constraint value / Jacobian evaluations and validity checks during planning.
@@ -118,6 +120,19 @@ class CountingConstraint:
         self.num_jacobians += 1
         return self.inner.jacobian(q)
 
+    # the band form, counted as values and Jacobians (what the OMPL adapter evaluates)
+    band_lower = property(lambda self: self.inner.band_lower)
+    band_upper = property(lambda self: self.inner.band_upper)
+    band_tolerance = property(lambda self: self.inner.band_tolerance)
+
+    def band_value(self, q):
+        self.num_values += 1
+        return self.inner.band_value(q)
+
+    def band_jacobian(self, q):
+        self.num_jacobians += 1
+        return self.inner.band_jacobian(q)
+
     def reset(self):
         self.num_values = 0
         self.num_jacobians = 0
@@ -131,6 +146,10 @@ class Problem:
     kinematics: sawyer.SawyerKinematics
     constraint: CountingConstraint  # the equality (theta = 0) upright TSR
     band_constraint: CountingConstraint  # the band (theta = band) upright TSR
+    # The same two with a row tolerance of --tolerance: OMPL's ||F / tol||_2 <= 1 is then
+    # ||F||_2 <= tol, the bound our vertices meet.
+    ompl_constraint: CountingConstraint
+    ompl_band_constraint: CountingConstraint
     primitives: primitives.PlannerPrimitives
     band_primitives: primitives.PlannerPrimitives
     start: np.ndarray
@@ -160,6 +179,10 @@ def build_problem(args) -> Problem:
                                                 tolerance=(1e-3, row_tol)))
     band = CountingConstraint(TsrConstraint(kinematics, upright_tsr(math.radians(args.band_deg)),
                                             tolerance=(1e-3, row_tol)))
+    ompl_equality = CountingConstraint(TsrConstraint(kinematics, upright_tsr(0.0),
+                                                     tolerance=(1e-3, args.tolerance)))
+    ompl_band = CountingConstraint(TsrConstraint(
+        kinematics, upright_tsr(math.radians(args.band_deg)), tolerance=(1e-3, args.tolerance)))
     options = ProjectionOptions(tolerance_scale=1.0, max_iterations=args.projection_iterations)
     prims = primitives.make_primitives(checker, kinematics, equality,
                                            step_size=args.step_size,
@@ -177,7 +200,8 @@ def build_problem(args) -> Problem:
         norm = float(np.linalg.norm(equality.inner.value(q)))
         if norm > args.tolerance:
             raise RuntimeError(f"the wall problem's {name} tilts by {norm:.2e} rad > tolerance")
-    return Problem(checker, kinematics, equality, band, prims, band_prims, start, goal, args)
+    return Problem(checker, kinematics, equality, band, ompl_equality, ompl_band, prims,
+                   band_prims, start, goal, args)
 
 
 def edge_violation(path: np.ndarray, constraint, step: float) -> float:
@@ -190,131 +214,69 @@ def edge_violation(path: np.ndarray, constraint, step: float) -> float:
     return worst
 
 
-def run_cbirrt(problem: Problem, seed: int, *, band: bool = False) -> RunRecord:
+def make_planner(name: str, args):
+    """The segment planner ``name`` (no "-band" suffix) with the benchmark's settings."""
+    if name == OURS:
+        return make_segment_planner(name, CbirrtOptions(
+            step_size=args.step_size, max_iterations=10**9, max_time_s=args.time_limit))
+    planner = make_segment_planner(name, CbirrtOptions(
+        step_size=args.step_size, max_time_s=args.time_limit, connection_tolerance=args.edge_step))
+    planner.projection_iterations = args.projection_iterations
+    if args.ompl_range > 0:
+        planner.step_size = args.ompl_range
+    return planner
+
+
+def run_planner(problem: Problem, name: str, seed: int) -> tuple[RunRecord, np.ndarray]:
+    """One run of planner ``name`` (a SEGMENT_PLANNERS name, optionally with "-band")."""
     args = problem.args
+    band = name.endswith(BAND)
+    base = name[:-len(BAND)] if band else name
     prims = problem.band_primitives if band else problem.primitives
-    constraint = problem.band_constraint if band else problem.constraint
-    record = RunRecord(OURS_BAND if band else OURS, seed, time_s=args.time_limit)
+    if base == OURS:
+        constraint = problem.band_constraint if band else problem.constraint
+    else:
+        constraint = problem.ompl_band_constraint if band else problem.ompl_constraint
+    record = RunRecord(name, seed, time_s=args.time_limit)
     constraint.reset()
     prims.counters.reset()
-    options = CbirrtOptions(step_size=args.step_size, max_iterations=10**9,
-                            max_time_s=args.time_limit)
-    result = cbirrt(problem.start, problem.goal, **prims.planner_kwargs(), options=options,
-                    rng=np.random.default_rng(seed))
+    num_checks = [0]
+
+    def is_valid(q):
+        num_checks[0] += 1
+        return prims.is_valid_fn(q)
+
+    callables = SegmentCallables(
+        sample_fn=prims.sample_fn, distance_fn=prims.distance_fn, steer_fn=prims.steer_fn,
+        project_fn=prims.project_fn, is_valid_fn=prims.is_valid_fn if base == OURS else is_valid,
+        is_edge_valid_fn=prims.is_edge_valid_fn, constraint=constraint, lower=prims.lower,
+        upper=prims.upper)
+    planner = make_planner(base, args)
+    result = planner.plan(problem.start, problem.goal, callables,
+                          rng=np.random.default_rng(seed))
     record.num_values = constraint.num_values
     record.num_jacobians = constraint.num_jacobians
-    record.num_validity_checks = prims.counters.config_checks
+    record.num_validity_checks = (prims.counters.config_checks if base == OURS
+                                  else num_checks[0])
+    if base != OURS:
+        record.note = f"range {planner.step_size:.3f}" if planner.space == "projected" else ""
     if not result.success:
-        record.note = result.reason
-        return record
+        record.note = (record.note + "; " if record.note else "") + result.reason
+        return record, np.empty((0, problem.start.size))
     path = result.path
     record.success = True
     record.time_s = result.planning_time_s
     record.path_length = path_length(path, prims.distance_fn)
     record.num_vertices = path.shape[0]
+    # the violation of the constraint planned on (the band's past the band), in rad
     inner = constraint.inner
     record.max_vertex_violation = max(float(np.linalg.norm(inner.value(q))) for q in path)
     record.max_edge_violation = edge_violation(path, inner, args.edge_step)
+    if not (np.array_equal(path[0], problem.start) and np.array_equal(path[-1], problem.goal)):
+        record.note += "; endpoints moved"
     if not all(prims.is_edge_valid_fn(a, b) for a, b in zip(path[:-1], path[1:], strict=True)):
         record.note = "BUG: an edge is in collision"
-    return record
-
-
-def run_ompl(problem: Problem, kind: str, seed: int) -> RunRecord:
-    """One OMPL run; kind is OMPL_PJ or OMPL_TB."""
-    from ompl import base as ob
-    from ompl import geometric as og
-    from ompl import util as ou
-
-    args = problem.args
-    record = RunRecord(kind, seed, time_s=args.time_limit)
-    constraint = problem.constraint
-    nq = problem.kinematics.num_joints
-    is_valid_fn = problem.primitives.is_valid_fn
-
-    class DrakeConstraint(ob.Constraint):
-        """Our TsrConstraint as an OMPL equality constraint F(q) = 0."""
-
-        def __init__(self):
-            super().__init__(nq, constraint.codim, args.tolerance)
-
-        def function(self, x, out):
-            out[:] = constraint.value(x)
-
-        def jacobian(self, x, out):
-            out[:, :] = constraint.jacobian(x)
-
-    num_checks = [0]
-
-    def state_validity(state) -> bool:
-        num_checks[0] += 1
-        return is_valid_fn(np.array([state[i] for i in range(nq)]))
-
-    ou.setLogLevel(ou.LOG_NONE)  # silences the "already started" message of re-seeding
-    ou.RNG.setSeed(seed + 1)  # OMPL treats seed 0 as "pick one at random"
-    ou.setLogLevel(ou.LOG_WARN)
-    ompl_constraint = DrakeConstraint()
-    ompl_constraint.setMaxIterations(args.projection_iterations)
-    ambient = ob.RealVectorStateSpace(nq)
-    bounds = ob.RealVectorBounds(nq)
-    for i in range(nq):
-        bounds.setLow(i, float(problem.primitives.lower[i]))
-        bounds.setHigh(i, float(problem.primitives.upper[i]))
-    ambient.setBounds(bounds)
-    if kind == OMPL_PJ:
-        space = ob.ProjectedStateSpace(ambient, ompl_constraint)
-        space_info = ob.ConstrainedSpaceInformation(space)
-    else:
-        space = ob.TangentBundleStateSpace(ambient, ompl_constraint)
-        space_info = ob.TangentBundleSpaceInformation(space)
-    space.setDelta(args.edge_step)
-    space.setup()
-    setup = og.SimpleSetup(space_info)
-    setup.setStateValidityChecker(state_validity)
-    start, goal = space.allocState(), space.allocState()
-    start.copy(problem.start.tolist())
-    goal.copy(problem.goal.tolist())
-    if kind == OMPL_TB:
-        space.anchorChart(start)
-        space.anchorChart(goal)
-    setup.setStartAndGoalStates(start, goal)
-    planner = og.RRTConnect(space_info)
-    if kind == OMPL_TB:
-        planner.setRange(space.getRho_s())
-    elif args.ompl_range > 0:
-        planner.setRange(args.ompl_range)
-    setup.setPlanner(planner)
-    setup.setup()
-    constraint.reset()
-    t0 = time.perf_counter()
-    setup.solve(args.time_limit)
-    elapsed = time.perf_counter() - t0
-    record.num_values = constraint.num_values
-    record.num_jacobians = constraint.num_jacobians
-    record.num_validity_checks = num_checks[0]
-    record.note = f"range {planner.getRange():.3f}"
-    if setup.haveExactSolutionPath():
-        solution = setup.getSolutionPath()
-        path = np.array([[solution.getState(k)[i] for i in range(nq)]
-                         for k in range(solution.getStateCount())])
-        record.success = True
-        record.time_s = elapsed
-        record.num_vertices = path.shape[0]
-        record.path_length = path_length(path, problem.primitives.distance_fn)
-        inner = constraint.inner
-        record.max_vertex_violation = max(float(np.linalg.norm(inner.value(q))) for q in path)
-        solution.interpolate()
-        dense = [[solution.getState(k)[i] for i in range(nq)]
-                 for k in range(solution.getStateCount())]
-        record.max_edge_violation = max(float(np.linalg.norm(inner.value(np.array(q))))
-                                        for q in dense)
-        if not (np.array_equal(path[0], problem.start) and np.array_equal(path[-1], problem.goal)):
-            record.note += "; endpoints moved"
-        del solution
-    # Break the Python <-> C++ reference cycles before the next run.
-    del setup, planner, space_info, space, ambient, ompl_constraint, start, goal
-    gc.collect()
-    return record
+    return record, path
 
 
 def _median(values):
@@ -343,11 +305,11 @@ def summarize(records: list[RunRecord], planners, time_limit: float) -> dict:
 
 def print_summary(rows: dict, args) -> None:
     print()
-    print(f"{'planner':<12} {'success':>9} {'median s':>9} {'med ok s':>9} {'length':>7} "
+    print(f"{'planner':<20} {'success':>9} {'median s':>9} {'med ok s':>9} {'length':>7} "
           f"{'verts':>6} {'max |F| vert':>12} {'max |F| edge':>12} {'F evals':>8} "
           f"{'checks':>7}")
     for name, r in rows.items():
-        print(f"{name:<12} {r['successes']:>4}/{r['n']:<4} {r['median_all']:>9.3f} "
+        print(f"{name:<20} {r['successes']:>4}/{r['n']:<4} {r['median_all']:>9.3f} "
               f"{r['median_ok']:>9.3f} {r['length']:>7.2f} {r['vertices']:>6.0f} "
               f"{r['vertex_violation']:>12.1e} {r['edge_violation']:>12.1e} "
               f"{r['values']:>8.0f} {r['checks']:>7.0f}")
@@ -355,7 +317,7 @@ def print_summary(rows: dict, args) -> None:
           "|F| = cup tilt (roll, pitch) norm in rad, for cbirrt-band the tilt past its band; "
           "F evals, checks: medians per run)")
     if OURS in rows:
-        for other in (OMPL_PJ, OMPL_TB):
+        for other in OMPL_PLANNERS:
             if other in rows:
                 ours, theirs = rows[OURS], rows[other]
                 ratio = ours["median_all"] / theirs["median_all"]
@@ -371,7 +333,7 @@ def parse_args(argv=None):
                         "offset by --first-seed)")
     parser.add_argument("--first-seed", type=int, default=0)
     parser.add_argument("--time-limit", type=float, default=10.0, help="per run (s)")
-    parser.add_argument("--planners", default=",".join(ALL_PLANNERS),
+    parser.add_argument("--planners", default=",".join(DEFAULT_PLANNERS),
                         help=f"comma-separated subset of {','.join(ALL_PLANNERS)}")
     parser.add_argument("--step-size", type=float, default=0.2,
                         help="our CBiRRT2 extension step (rad)")
@@ -384,7 +346,7 @@ def parse_args(argv=None):
     parser.add_argument("--projection-iterations", type=int, default=50,
                         help="max projection iterations, both planners")
     parser.add_argument("--ompl-range", type=float, default=0.0,
-                        help="RRTConnect range for ompl-pj (rad); 0 = OMPL's default")
+                        help="RRTConnect range for ompl-projected (rad); 0 = --step-size")
     parser.add_argument("--test", action="store_true",
                         help="smoke mode: 2 seeds, 3 s limit, plus a determinism check")
     parser.add_argument("--verbose", action="store_true", help="print every run")
@@ -425,18 +387,13 @@ def main(argv=None) -> int:
           f"codim {problem.constraint.codim}, tolerance ||F|| <= {args.tolerance:g} rad; "
           f"{args.seeds} seeds x {planners}, limit {args.time_limit:g} s per run")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    records = []
+    records, paths = [], {}
     for name in planners:
         for seed in seeds:
-            if name == OURS:
-                record = run_cbirrt(problem, seed)
-            elif name == OURS_BAND:
-                record = run_cbirrt(problem, seed, band=True)
-            else:
-                record = run_ompl(problem, name, seed)
+            record, paths[name, seed] = run_planner(problem, name, seed)
             records.append(record)
             if args.verbose or args.test:
-                print(f"  {record.planner:<12} seed {seed:>3}: "
+                print(f"  {record.planner:<20} seed {seed:>3}: "
                       f"{'ok  ' if record.success else 'FAIL'} {record.time_s:7.3f} s, "
                       f"{record.num_vertices:4d} vertices, |F| vert "
                       f"{record.max_vertex_violation:.1e} edge {record.max_edge_violation:.1e}, "
@@ -449,19 +406,15 @@ def main(argv=None) -> int:
         print("ERROR: a returned path has a colliding edge", file=sys.stderr)
         status = 1
     if args.test:
-        # Determinism: the same seed twice gives the same run (same constraint evaluations).
-        again = [run_cbirrt(problem, args.first_seed)]
-        first = [r for r in records if r.planner == OURS and r.seed == args.first_seed]
-        if have_ompl and OMPL_PJ in planners:
-            again.append(run_ompl(problem, OMPL_PJ, args.first_seed))
-            first += [r for r in records if r.planner == OMPL_PJ and r.seed == args.first_seed]
-        for a, b in zip(first, again, strict=False):
-            same = (a.success and b.success and a.num_values == b.num_values
-                    and a.num_vertices == b.num_vertices)
-            print(f"determinism {a.planner} seed {a.seed}: "
-                  f"{'same run' if same else 'DIFFERENT'} ({a.num_values} vs {b.num_values} "
-                  f"F evals)")
-            if not same and a.success and b.success:
+        # Determinism: the same seed twice gives the same path (bit for bit).
+        for name in [p for p in planners if p in (OURS, "ompl-projected", "ompl-atlas")]:
+            again = run_planner(problem, name, args.first_seed)[1]
+            first = paths[name, args.first_seed]
+            same = first.size > 0 and np.array_equal(first, again)
+            print(f"determinism {name} seed {args.first_seed}: "
+                  f"{'same path' if same else 'DIFFERENT'} ({len(first)} vs {len(again)} "
+                  f"vertices)")
+            if not same and first.size and again.size:
                 status = 1
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at end")

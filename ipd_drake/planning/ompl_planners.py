@@ -25,6 +25,12 @@ The g of each row is the constraint's band form
 equality of its residual, the whole of the ``formulation="residual"`` variant (only the
 projected space can plan on it, since the atlas spaces need a full-rank Jacobian).
 
+The projected space plans on our residual by default (``formulation=None`` picks "residual"
+for it and "slack" for the atlas spaces): its Newton projection does not need a full-rank
+Jacobian inside a band (our CBiRRT2 projects the same residual), and on the pouring segments
+it was as fast and more reliable than the slack form; the atlas spaces need the slack form
+(see the README's benchmark notes for the figures).
+
 Each slack spans its band's s-range over ``slack_span`` metric units (a one-sided band spans
 the range of g at the segment's ends, extended by ``open_band_extent`` of g's units on the open
 side, for sampling only; beyond it states stay valid). A short span makes the projection move
@@ -230,8 +236,9 @@ class OmplPlanner:
     delta: float
     # Newton iterations of OMPL's projection.
     projection_iterations: int = 50
-    # "slack" (bands as g(q) - s = 0) or "residual" (our residual as the equality).
-    formulation: str = "slack"
+    # "slack" (bands as g(q) - s = 0) or "residual" (our residual as the equality); None:
+    # "residual" for the projected space, "slack" for the atlas spaces (see the module).
+    formulation: str | None = None
     # Length of each slack coordinate's range (metric units).
     slack_span: float = 1.0
     # Sampling range of a one-sided band past the ends' values (the band form's units).
@@ -243,6 +250,8 @@ class OmplPlanner:
         if self.space not in SPACES.values():
             raise ValueError(f"unknown OMPL state space {self.space!r}; choose one of "
                              f"{', '.join(SPACES.values())}")
+        if self.formulation is None:
+            self.formulation = "residual" if self.space == "projected" else "slack"
         if self.formulation not in FORMULATIONS:
             raise ValueError(f"unknown formulation {self.formulation!r}; choose one of "
                              f"{', '.join(FORMULATIONS)}")

@@ -143,11 +143,13 @@ def test_plans_in_a_slab_around_a_pillar_with_ends_outside_the_band(space):
     assert np.linalg.norm(result.path[-2] - goal) < 0.02
 
 
-def test_the_residual_formulation_plans_on_the_projected_space():
+def test_formulations_by_space():
+    assert planner("projected").formulation == "residual"
+    assert planner("atlas").formulation == planner("tangent-bundle").formulation == "slack"
     c = annulus()
     callables = make_callables(c, [-1.5, -1.5], [1.5, 1.5])
     start, goal = np.array([1.0, 0.0]), np.array([-1.0, 0.0])
-    result = planner("projected", formulation="residual").plan(
+    result = planner("projected", formulation="slack").plan(
         start, goal, callables, rng=np.random.default_rng(1))
     assert result.success, result.reason
     assert_valid_path(result.path, start, goal, callables)
