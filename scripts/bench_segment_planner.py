@@ -29,7 +29,8 @@ Resolutions: OMPL's geodesic step ``delta`` = our checker's ``edge_step_size`` (
 OMPL projects and collision-checks every delta along its edges; ours projects each
 ``--step-size`` vertex and collision-checks the straight edge between vertices every 0.05 rad
 (so our edges are on the manifold only at their ends; the script reports the worst tilt along
-them). RRTConnect's range for ompl-projected is our ``--step-size`` unless ``--ompl-range`` is
+them). RRTConnect's range for ompl-projected is OMPL's own default, 0.2 x the extent of the
+joint box (2.9 rad; with our 0.2 rad step it did not finish in 3 s), unless ``--ompl-range`` is
 given; the atlas spaces use their rho_s. OMPL's path is its geodesic interpolation (about delta
 apart, so its vertex count is not comparable with ours), which the adapter checks with our
 callables. No path simplification for anyone.
@@ -214,7 +215,7 @@ def edge_violation(path: np.ndarray, constraint, step: float) -> float:
     return worst
 
 
-def make_planner(name: str, args):
+def make_planner(name: str, args, ompl_default_range: float):
     """The segment planner ``name`` (no "-band" suffix) with the benchmark's settings."""
     if name == OURS:
         return make_segment_planner(name, CbirrtOptions(
@@ -222,8 +223,7 @@ def make_planner(name: str, args):
     planner = make_segment_planner(name, CbirrtOptions(
         step_size=args.step_size, max_time_s=args.time_limit, connection_tolerance=args.edge_step))
     planner.projection_iterations = args.projection_iterations
-    if args.ompl_range > 0:
-        planner.step_size = args.ompl_range
+    planner.step_size = args.ompl_range if args.ompl_range > 0 else ompl_default_range
     return planner
 
 
@@ -251,7 +251,7 @@ def run_planner(problem: Problem, name: str, seed: int) -> tuple[RunRecord, np.n
         project_fn=prims.project_fn, is_valid_fn=prims.is_valid_fn if base == OURS else is_valid,
         is_edge_valid_fn=prims.is_edge_valid_fn, constraint=constraint, lower=prims.lower,
         upper=prims.upper)
-    planner = make_planner(base, args)
+    planner = make_planner(base, args, 0.2 * float(np.linalg.norm(prims.upper - prims.lower)))
     result = planner.plan(problem.start, problem.goal, callables,
                           rng=np.random.default_rng(seed))
     record.num_values = constraint.num_values
@@ -346,7 +346,8 @@ def parse_args(argv=None):
     parser.add_argument("--projection-iterations", type=int, default=50,
                         help="max projection iterations, both planners")
     parser.add_argument("--ompl-range", type=float, default=0.0,
-                        help="RRTConnect range for ompl-projected (rad); 0 = --step-size")
+                        help="RRTConnect range for ompl-projected (rad); 0 = OMPL's default "
+                        "(0.2 x the joint box's extent)")
     parser.add_argument("--test", action="store_true",
                         help="smoke mode: 2 seeds, 3 s limit, plus a determinism check")
     parser.add_argument("--verbose", action="store_true", help="print every run")

@@ -2,8 +2,8 @@
 
 A **segment planner** (the :class:`SegmentPlanner` protocol) connects a start to a goal on one
 constraint manifold given the planner's callables (:class:`SegmentCallables`); our CBiRRT2
-(:class:`CbirrtPlanner`) is one, OMPL's constrained planners (:mod:`ipd_drake.planning.ompl`,
-optional) are others. :func:`plan_segment` is the whole per-segment pipeline IPD-Relaxation runs:
+(:class:`CbirrtPlanner`) is one, OMPL's constrained planners
+(:mod:`ipd_drake.planning.ompl_planners`, optional) are others. :func:`plan_segment` is the whole per-segment pipeline IPD-Relaxation runs:
 plan, then constraint-preserving shortcut smoothing
 (:func:`~ipd_drake.planning.smoothing.shortcut_smooth`), then projected densification
 (:func:`~ipd_drake.planning.smoothing.densify_on_manifold`), so a user planning one segment from
@@ -111,7 +111,11 @@ def make_segment_planner(name: str, options: CbirrtOptions) -> SegmentPlanner:
 
     OMPL's planners take ``options.step_size`` as RRTConnect's range (the projected space; the
     atlas spaces use their chart radius), the connection tolerance as their geodesic step
-    ``delta`` and ``options.max_time_s`` as their time limit.
+    ``delta`` and ``options.max_time_s`` as their time limit. They need the callables'
+    ``constraint``, ``lower`` and ``upper``; bands reach OMPL as described in
+    :mod:`ipd_drake.planning.ompl_planners` (the residual for the projected space, slack
+    variables for the atlas spaces), and the joint limits are enforced by the adapter's
+    validity check.
 
     Raises:
         ValueError: unknown name, or an OMPL planner without the ``ompl`` package.
