@@ -48,7 +48,9 @@ tolerances outside the planning band. A start outside the band gets the slack of
 value, s = clip(g(q), lo, hi); when that end is still off OMPL's manifold (``||F||_2 > 1``) it
 is first projected onto the planning constraint with the segment's own ``project_fn``, the
 short straight edge to the projection is checked with ``is_edge_valid_fn``, and OMPL plans
-between the projections (the path keeps the given ends bitwise). Without this OMPL cannot
+between the projections (the path keeps the given ends bitwise). When that projection fails
+(it may refuse to travel far, and the keyframe method's points can be far off the band), OMPL's
+own Newton projection is tried. Without this OMPL cannot
 plan at all: its ConstrainedMotionValidator accepts a motion only if the motion's *second*
 state satisfies the constraint, and RRTConnect checks the goal tree's motions toward their
 parents, so an off-manifold goal never grows a tree (the pouring runs timed out on every
@@ -71,6 +73,7 @@ Only :meth:`OmplPlanner.plan` imports ``ompl``; this module knows no Drake.
 """
 
 import dataclasses
+import functools
 import gc
 import logging
 import math
@@ -78,7 +81,6 @@ import time
 
 import numpy as np
 
-from ipd_drake.manifolds.constraints import BandForm, normalized_violation
 from ipd_drake.planning.cbirrt import PlanResult
 
 _logger = logging.getLogger(__name__)
@@ -90,6 +92,9 @@ SPACES = {"ompl-projected": "projected", "ompl-atlas": "atlas",
 FORMULATIONS = ("slack", "residual")
 # Slack on our own post-check of OMPL's states (OMPL's tolerance is the same bound).
 _CHECK_SLACK = 1.0 + 1e-6
+# What the band form of a constraint provides (ipd_drake.manifolds.constraints.BandForm; the
+# planning layer does not import the manifolds layer, so it is recognised by its attributes).
+_BAND_FORM = ("band_lower", "band_upper", "band_tolerance", "band_value", "band_jacobian")
 
 
 def ompl_available() -> bool:
@@ -135,7 +140,8 @@ class SlackForm:
         self.constraint = constraint
         self.nq = int(constraint.ambient_dim)
         self.span = float(slack_span)
-        self.uses_band_form = formulation == "slack" and isinstance(constraint, BandForm)
+        self.uses_band_form = formulation == "slack" and all(
+            hasattr(constraint, name) for name in _BAND_FORM)
         if self.uses_band_form:
             lower = np.asarray(constraint.band_lower, dtype=float)
             upper = np.asarray(constraint.band_upper, dtype=float)
@@ -295,12 +301,6 @@ class OmplPlanner:
             return failure("goal invalid")
         form = SlackForm(constraint, ends=(start, goal), formulation=self.formulation,
                          slack_span=self.slack_span, open_band_extent=self.open_band_extent)
-        ends = []
-        for q, label in ((start, "start"), (goal, "goal")):
-            q_plan = _onto_manifold(q, form, callables, lower, upper)
-            if q_plan is None:
-                return failure(f"{label} off the manifold and its projection failed")
-            ends.append(q_plan)
         n = form.ambient_dim
 
         class OmplConstraint(ob.Constraint):
@@ -324,6 +324,14 @@ class OmplPlanner:
         ou.setLogLevel(ou.LOG_DEBUG if _logger.isEnabledFor(logging.DEBUG) else ou.LOG_WARN)
         ompl_constraint = OmplConstraint()
         ompl_constraint.setMaxIterations(int(self.projection_iterations))
+
+        ends = []
+        for q, label in ((start, "start"), (goal, "goal")):
+            q_plan = _onto_manifold(q, form, callables, lower, upper, fallback=functools.partial(
+                _ompl_projection, form, ompl_constraint))
+            if q_plan is None:
+                return failure(f"{label} off the manifold and its projection failed")
+            ends.append(q_plan)
         ambient = ob.RealVectorStateSpace(n)
         bounds = ob.RealVectorBounds(n)
         sigma_lo, sigma_hi = form.sigma_bounds()
@@ -413,18 +421,35 @@ def _inside(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
     return bool(np.all(q >= lower) and np.all(q <= upper))
 
 
-def _onto_manifold(q, form: SlackForm, callables, lower, upper):
-    """q itself when its lift is on OMPL's manifold, else its valid projection (or None)."""
+def _onto_manifold(q, form: SlackForm, callables, lower, upper, *, fallback):
+    """q itself when its lift is on OMPL's manifold, else a valid projection of it joined to q
+    by a valid straight edge: the segment's ``project_fn``'s, else ``fallback``'s (OMPL's Newton
+    projection, which has no travel limit); None when neither gives one."""
     if form.on_manifold(form.lift(q)):
         return q
-    projected = callables.project_fn(q)
-    if projected is None:
-        return None
-    projected = np.asarray(projected, dtype=float)
-    if not (form.on_manifold(form.lift(projected)) and _inside(projected, lower, upper)
-            and callables.is_valid_fn(projected) and callables.is_edge_valid_fn(q, projected)):
-        return None
-    return projected
+    for project_fn in (callables.project_fn, fallback):
+        projected = project_fn(q)
+        if projected is None:
+            continue
+        projected = np.asarray(projected, dtype=float)
+        if (form.on_manifold(form.lift(projected)) and _inside(projected, lower, upper)
+                and callables.is_valid_fn(projected)
+                and callables.is_edge_valid_fn(q, projected)):
+            return projected
+    return None
+
+
+def _ompl_projection(form: SlackForm, ompl_constraint, q):
+    """q projected by OMPL's Newton projection of the lifted state, or None."""
+    x = form.lift(q)
+    return x[:form.nq] if ompl_constraint.project(x) else None
+
+
+def _normalized_violation(constraint, q) -> float:
+    """max_i |value_i(q)| / tolerance_i (0 for an empty constraint)."""
+    if not int(constraint.codim):
+        return 0.0
+    return float(np.max(np.abs(constraint.value(q)) / np.asarray(constraint.tolerance)))
 
 
 def _check_path(path, constraint, callables, lower, upper, *, projected_ends) -> str:
@@ -439,7 +464,7 @@ def _check_path(path, constraint, callables, lower, upper, *, projected_ends) ->
         q = path[k]
         if not (_inside(q, lower, upper) and callables.is_valid_fn(q)):
             return f"OMPL path: waypoint {k} invalid"
-        if first <= k < last and normalized_violation(constraint, q) > _CHECK_SLACK:
+        if first <= k < last and _normalized_violation(constraint, q) > _CHECK_SLACK:
             return f"OMPL path: waypoint {k} off the constraint"
     for k in range(len(path) - 1):
         if not callables.is_edge_valid_fn(path[k], path[k + 1]):

@@ -3,8 +3,9 @@
 A **segment planner** (the :class:`SegmentPlanner` protocol) connects a start to a goal on one
 constraint manifold given the planner's callables (:class:`SegmentCallables`); our CBiRRT2
 (:class:`CbirrtPlanner`) is one, OMPL's constrained planners
-(:mod:`ipd_drake.planning.ompl_planners`, optional) are others. :func:`plan_segment` is the whole per-segment pipeline IPD-Relaxation runs:
-plan, then constraint-preserving shortcut smoothing
+(:mod:`ipd_drake.planning.ompl_planners`, optional) are others. :func:`plan_segment` is the
+whole per-segment pipeline IPD-Relaxation runs: plan, then constraint-preserving shortcut
+smoothing
 (:func:`~ipd_drake.planning.smoothing.shortcut_smooth`), then projected densification
 (:func:`~ipd_drake.planning.smoothing.densify_on_manifold`), so a user planning one segment from
 this layer gets the same path the sequencer would.
