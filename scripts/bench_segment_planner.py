@@ -224,6 +224,8 @@ def make_planner(name: str, args, ompl_default_range: float):
         step_size=args.step_size, max_time_s=args.time_limit, connection_tolerance=args.edge_step))
     planner.projection_iterations = args.projection_iterations
     planner.step_size = args.ompl_range if args.ompl_range > 0 else ompl_default_range
+    if args.chart_radius > 0:
+        planner.chart_radius = args.chart_radius
     return planner
 
 
@@ -348,6 +350,8 @@ def parse_args(argv=None):
     parser.add_argument("--ompl-range", type=float, default=0.0,
                         help="RRTConnect range for ompl-projected (rad); 0 = OMPL's default "
                         "(0.2 x the joint box's extent)")
+    parser.add_argument("--chart-radius", type=float, default=0.0,
+                        help="chart radius rho of the atlas spaces (rad); 0 = OMPL's default")
     parser.add_argument("--test", action="store_true",
                         help="smoke mode: 2 seeds, 3 s limit, plus a determinism check")
     parser.add_argument("--verbose", action="store_true", help="print every run")
