@@ -10,7 +10,7 @@ Moll and Kavraki, "Exploring implicit spaces for constrained sampling-based plan
 * ``"atlas"`` (``AtlasStateSpace``): an atlas of charts on the tangent spaces, built lazily;
 * ``"tangent-bundle"`` (``TangentBundleStateSpace``): the atlas's lazy variant.
 
-**Bands through slack variables** (:class:`SlackForm`, the default ``formulation="slack"``).
+**Bands through slack variables** (:class:`SlackForm`, ``formulation="slack"``).
 OMPL's constraint is an equality F(x) = 0 of fixed codimension, and its atlas spaces build
 charts from F's Jacobian, which must have full rank. Our constraints are mostly inequality
 bands lo <= g(q) <= hi, whose residual (the distance past a bound) is zero with a zero Jacobian
@@ -25,11 +25,12 @@ The g of each row is the constraint's band form
 equality of its residual, the whole of the ``formulation="residual"`` variant (only the
 projected space can plan on it, since the atlas spaces need a full-rank Jacobian).
 
-The projected space plans on our residual by default (``formulation=None`` picks "residual"
-for it and "slack" for the atlas spaces): its Newton projection does not need a full-rank
-Jacobian inside a band (our CBiRRT2 projects the same residual), and on the pouring segments
-it was as fast and more reliable than the slack form; the atlas spaces need the slack form
-(see the README's benchmark notes for the figures).
+By default (``formulation=None``) the projected space plans on our residual and the atlas
+spaces on the slack form: the projected space's Newton projection does not need a full-rank
+Jacobian inside a band (our CBiRRT2 projects the same residual), and without slack
+coordinates it succeeded at least as often on the pouring segments; the atlas spaces cannot
+anchor charts without the slack form. The slack form makes a pure band full-dimensional (the
+augmented manifold has dimension nq), where atlas charts lose their edge.
 
 Each slack spans its band's s-range over ``slack_span`` metric units (a one-sided band spans
 the range of g at the segment's ends, extended by ``open_band_extent`` of g's units on the open
@@ -49,9 +50,9 @@ value, s = clip(g(q), lo, hi); when that end is still off OMPL's manifold (``||F
 is first projected onto the planning constraint with the segment's own ``project_fn``, the
 short straight edge to the projection is checked with ``is_edge_valid_fn``, and OMPL plans
 between the projections (the path keeps the given ends bitwise). When that projection fails
-(it may refuse to travel far, and the keyframe method's points can be far off the band), OMPL's
-own Newton projection is tried. Without this OMPL cannot
-plan at all: its ConstrainedMotionValidator accepts a motion only if the motion's *second*
+(it may refuse to travel far, and the keyframe method's points can be far off the band),
+OMPL's own Newton projection is tried. Without this OMPL cannot plan at all: its
+ConstrainedMotionValidator accepts a motion only if the motion's *second*
 state satisfies the constraint, and RRTConnect checks the goal tree's motions toward their
 parents, so an off-manifold goal never grows a tree (the pouring runs timed out on every
 constrained segment with 1 state in the goal tree).
@@ -59,10 +60,19 @@ constrained segment with 1 state in the goal tree).
 OMPL does not enforce the position bounds of its ambient space when it projects, so the
 adapter's state validity check does: a state outside the segment's bounds (joint limits) or
 with a slack outside its band is invalid, then the segment's own validity callable decides
-(collision). OMPL checks motions along its geodesic interpolation at ``delta``; the returned
+(collision). OMPL's ConstrainedMotionValidator never checks a motion's end state (its
+geodesic stops within ``delta`` of it), so RRTConnect's start tree could gain invalid vertices;
+the adapter's motion validator checks the end state first. OMPL checks motions along its
+geodesic interpolation at ``delta``; the returned
 path is that interpolation, so consecutive waypoints are at most about ``delta`` apart. The
 adapter checks the returned path once more with our callables (every waypoint valid and within
 our constraint's tolerance, every straight edge valid) and reports a failure if it is not.
+
+Cost: OMPL's constrained ``interpolate`` computes the whole discrete geodesic (a projection
+every ``delta``) from the tree to each random sample before it takes RRTConnect's range of it,
+and every projection step calls back into Python (our constraint's value and Jacobian), so one
+extension toward a far sample costs hundreds of constraint evaluations; CBiRRT2 projects only
+its new vertices.
 
 Randomness: OMPL draws from its own process-wide generator, which the adapter seeds from the
 ``rng`` it is given before every plan (a fresh state space and planner each time), so the same
