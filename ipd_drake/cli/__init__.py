@@ -1,8 +1,9 @@
 """The ``ipd-drake`` command line.
 
-Command groups (``ipd-drake <group> <command> ...``): ``demos inspect``, ``demo <domain>``,
-``evaluate <domain>``, ``report DIR``; each domain adds its own commands through its registry
-entry (:mod:`ipd_drake.domains`), in its folder's ``cli.py``. Every command is thin: parse, load
+Command groups (``ipd-drake <group> <command> ...``): ``demos inspect``, ``demos show``,
+``demo <domain>``, ``evaluate <domain>``, ``record <domain>``, ``report DIR``; each domain adds
+its own commands through its registry entry (:mod:`ipd_drake.domains`), in its folder's
+``cli.py``. Every command is thin: parse, load
 the config, call one package function, print. The package logs (INFO to stderr here, DEBUG with
 ``--verbose``); the command line prints.
 
@@ -21,7 +22,13 @@ import sys
 from collections.abc import Sequence
 
 from ipd_drake import __version__
-from ipd_drake.cli.common import EXIT_INPUT_ERROR, add_command, add_group, positive_float
+from ipd_drake.cli.common import (
+    EXIT_INPUT_ERROR,
+    add_command,
+    add_group,
+    non_negative_int,
+    positive_float,
+)
 from ipd_drake.lfd.demonstrations import DemonstrationFormatError
 
 # Errors reported as "error: <message>" without a traceback.
@@ -61,6 +68,47 @@ def cmd_demos_inspect(args: argparse.Namespace) -> int:
         print(json.dumps(results, indent=2, allow_nan=False))
     else:
         print(format_inspection_table(results))
+    return 0
+
+
+# --------------------------------------------------------------------------- demos show
+def cmd_demos_show(args: argparse.Namespace) -> int:
+    """``demos show FILE``: a demonstration replayed in Meshcat, written as static HTML."""
+    from pathlib import Path
+
+    from ipd_drake import domains
+    from ipd_drake.lfd.demonstrations import SCHEMA_NAME, read_json
+    from ipd_drake.lfd.importers import load_demonstration_file
+    from ipd_drake.lfd.validation import check_demonstration
+    from ipd_drake.viz.meshcat import export_static_html, make_meshcat, serve_until_interrupted
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: no such file")
+    name = args.domain
+    if name is None:
+        data = read_json(path)
+        if not (isinstance(data, dict) and data.get("schema") == SCHEMA_NAME
+                and isinstance(data.get("domain"), str)):
+            raise ValueError(f"{path}: not in our format (no 'schema' and 'domain'); give "
+                             "--domain for a file in a published format")
+        name = data["domain"]
+    entry = domains.get(name)
+    if entry.show_demonstration is None:
+        raise ValueError(f"--domain {name}: this domain has no replay")
+    demo = load_demonstration_file(path, domain=entry.name,
+                                   published_format=entry.published_format)
+    check_demonstration(demo, entry.rules())
+    out = Path(args.out) if args.out else path.with_name(path.name.split(".")[0] + ".html")
+    meshcat = make_meshcat(args.port)
+    duration = entry.show_demonstration(meshcat, demo)
+    html = export_static_html(meshcat, out)
+    print(f"{path}: {demo.num_ticks} samples, {float(duration):.1f} s, sequence "
+          f"{' -> '.join('(' + ','.join(map(str, s)) + ')' for s in demo.constraint_sequence())}")
+    print(f"replay: {html} (opens in a browser without a server; play it under Animation)")
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop", flush=True)
+        serve_until_interrupted(meshcat)
     return 0
 
 
@@ -121,6 +169,21 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
              "(default 1: the domain's tolerance, 5 px / 5 deg for planar)")
     inspect.add_argument("--json", action="store_true",
                          help="print a JSON list with one object per file instead of a table")
+    show = add_command(groups["demos"], "show", cmd_demos_show,
+                       "replay a demonstration in Meshcat and write it as a static HTML page")
+    show.add_argument("file", metavar="FILE", help="a demonstration file (.json, .json.gz)")
+    show.add_argument("--domain", choices=domains.names(),
+                      help="the file's domain (default: the one our format stores; needed for "
+                           "published formats)")
+    show.add_argument("--out", metavar="FILE.html",
+                      help="the page to write (default: FILE with .html beside it)")
+    show.add_argument("--meshcat", action="store_true",
+                      help="also serve the replay live on localhost until Ctrl-C")
+    show.add_argument("--port", type=non_negative_int, default=None,
+                      help="Meshcat's port (default: the first free one from 7000)")
+    groups["record"] = add_group(
+        top, "record", "record demonstrations in the browser: Meshcat on localhost, keyboard "
+                       "or gamepad, written in our format")
     groups["demo"] = add_group(top, "demo", "run one IPD-Relaxation plan on a domain and show it")
     groups["evaluate"] = add_group(top, "evaluate",
                                    "batch evaluations laid out like the paper's tables")

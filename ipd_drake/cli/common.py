@@ -1,4 +1,5 @@
-"""What every ``ipd-drake`` command shares: flag types, evaluate and batch flags, the batch run.
+"""What every ``ipd-drake`` command shares: flag types, evaluate and batch flags, the batch run,
+the record flags and command.
 
 Domain commands (``ipd_drake/domains/<domain>/cli.py``) are thin: parse, load the config, call
 one package function, print. They build their flags from here so every command spells them the
@@ -243,3 +244,88 @@ def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str
     files = write_report(out, specs=report_specs)
     print(f"wrote {result.trials_csv}, " + ", ".join(str(f) for f in files))
     return result, 0
+
+
+# --------------------------------------------------------------------------- record
+def add_record_arguments(parser: argparse.ArgumentParser, *, default_rate_hz: float) -> None:
+    """The flags of a ``record`` command (``--out`` ``--participant`` ``--rate`` ...)."""
+    parser.add_argument("--out", required=True, metavar="DIR",
+                        help="folder for the demonstrations (DIR/<domain>-001.json, ...; with "
+                             "--participant: DIR/participant_NAME/...)")
+    parser.add_argument("--participant", default="", metavar="NAME",
+                        help="the demonstrator: stored in the files, names their folder")
+    parser.add_argument("--rate", type=positive_float, default=None, metavar="HZ",
+                        help=f"samples per second while recording ({default_rate_hz:g})")
+    parser.add_argument("--takes", type=positive_int, default=1, metavar="N",
+                        help="record N takes in a row, each ended by Save or Discard (1)")
+    parser.add_argument("--port", type=non_negative_int, default=None,
+                        help="Meshcat's port (default: the first free one from 7000; 0: any "
+                             "free port)")
+
+
+def run_record_command(args: argparse.Namespace, *, make_driver: Callable[[], object], rules,
+                       inspection_domain: Callable[[], object]) -> int:
+    """Runs ``ipd-drake record <domain>``: serves Meshcat on localhost, records, prints, exits.
+
+    Prints the URL and the keys, then one line per saved take with its constraint-set sequence
+    and the share of each segment that kept its constraints (as ``demos inspect``). **Ends the
+    process** (``os._exit``) once done: Meshcat's destructor blocks, holding the GIL, for up to
+    ~11 s after a page load, and the files are already on disk. Bad flags raise ValueError
+    before anything is served.
+    """
+    import logging
+    import os
+    import signal
+
+    from ipd_drake.atomic import output_folder
+    from ipd_drake.lfd.importers import load_demonstration_file
+    from ipd_drake.lfd.inspection import inspect_demonstration
+    from ipd_drake.recording import files
+    from ipd_drake.recording.session import RecorderOptions, RecorderSession
+    from ipd_drake.viz.meshcat import make_meshcat
+
+    options = RecorderOptions(rate_hz=args.rate or 0.0, takes=args.takes,
+                              participant=args.participant)
+    options.validate()
+    folder = files.recording_folder(output_folder(args.out, flag="--out"), args.participant)
+    driver = make_driver()
+    try:
+        meshcat = make_meshcat(args.port, show_stats_plot=False)
+    except RuntimeError as e:
+        raise ValueError(f"--port {args.port}: cannot serve Meshcat there ({e})") from None
+    session = RecorderSession(meshcat, driver, out_dir=folder, rules=rules, options=options)
+    print(f"Meshcat: {meshcat.web_url()} (localhost only). Open it in a browser and click "
+          "'Open Controls' (top right) to see the buttons.")
+    print(f"recording {driver.domain} at {session.rate_hz:g} Hz into {folder}; keys:")
+    for b in session.bindings:
+        key = b.keycode.replace("Key", "").replace("Digit", "").replace("Arrow", "arrow ")
+        print(f"  {key or '-':<10} {b.label}")
+    print("Ctrl-C quits (the take in progress is not saved).", flush=True)
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
+    result = session.run()
+    domain_obj = inspection_domain()
+    for take in result.takes:
+        if take.path is None:
+            print(f"take discarded ({take.samples} samples): nothing written")
+            continue
+        info = inspect_demonstration(load_demonstration_file(take.path, domain=driver.domain),
+                                     domain_obj)
+        kept = " | ".join(f"({','.join(map(str, s['constraints']))}) "
+                          f"{100 * s['satisfied_share']:.0f}%" for s in info["segments"])
+        print(f"saved {take.path}: {info['rows']} samples, {info['duration_s']:.1f} s, "
+              f"{take.refused_steps} refused step(s); kept: {kept}")
+    if result.reason == "interrupted":
+        print("interrupted: the take in progress was not saved", file=sys.stderr)
+    elif result.reason == "timeout":
+        print("stopped after the time limit: the take in progress was not saved",
+              file=sys.stderr)
+    code = EXIT_INTERRUPTED if result.reason == "interrupted" else 0
+    # Skip Meshcat's destructor (see the docstring): flush and end the process here.
+    sys.stdout.flush()
+    sys.stderr.flush()
+    logging.shutdown()
+    os._exit(code)

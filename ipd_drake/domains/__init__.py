@@ -52,6 +52,9 @@ class DomainEntry:
     register_commands: Callable[[dict], None] | None = None
     # () -> its ipd_drake.evaluation.report.ReportSpec (units, the paper's numbers).
     report_spec: Callable[[], Any] | None = None
+    # (meshcat, demonstration) -> None: draws a demonstration and animates it in Meshcat
+    # (``demos show`` exports it as static HTML); None when the domain has no replay.
+    show_demonstration: Callable[[Any, Any], Any] | None = None
 
 
 def names() -> tuple[str, ...]:

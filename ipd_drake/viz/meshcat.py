@@ -30,10 +30,12 @@ from ipd_drake.robots.scenes import build_robot_diagram
 _logger = logging.getLogger(__name__)
 
 
-def make_meshcat(port: int | None = None) -> Meshcat:
-    """A Meshcat server on localhost only (port None: the first free one from 7000)."""
+def make_meshcat(port: int | None = None, *, show_stats_plot: bool = True) -> Meshcat:
+    """A Meshcat server on localhost only (port None: the first free one from 7000; 0: any
+    free port). ``show_stats_plot=False`` hides the frame-rate plot (the recorder's pages)."""
     params = MeshcatParams()
     params.host = "localhost"
+    params.show_stats_plot = bool(show_stats_plot)
     if port is not None:
         params.port = int(port)
     meshcat = Meshcat(params)

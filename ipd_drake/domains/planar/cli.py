@@ -1,4 +1,4 @@
-"""The planar domain's commands: ``demo planar`` and ``evaluate planar``."""
+"""The planar domain's commands: ``demo planar``, ``evaluate planar`` and ``record planar``."""
 
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ from ipd_drake.cli.common import (
     EXIT_FAILURE,
     add_command,
     add_evaluate_arguments,
+    add_record_arguments,
     add_synthetic_arguments,
     dump_config_if_asked,
     evaluation_config,
     non_negative_int,
     positive_int,
     run_batch_command,
+    run_record_command,
 )
 from ipd_drake.domains.planar.experiment import REPORT_SPEC, PlanarEvaluationConfig
 from ipd_drake.evaluation.config import IP_METHODS
@@ -83,8 +85,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    """``record planar``: drive the agent in the browser and record demonstrations."""
+    from ipd_drake import domains
+    from ipd_drake.domains.planar.recorder import PlanarDriver
+
+    entry = domains.get("planar")
+    return run_record_command(args, make_driver=PlanarDriver, rules=entry.rules(),
+                              inspection_domain=entry.inspection_domain)
+
+
 def register(groups: dict) -> None:
-    """Adds ``demo planar`` and ``evaluate planar``."""
+    """Adds ``demo planar``, ``evaluate planar`` and ``record planar``."""
     defaults = PlanarEvaluationConfig()
     p = add_command(groups["demo"], "planar", cmd_demo,
                     "the planar domain (paper Domain II): plan one run, print a summary, write "
@@ -105,4 +117,10 @@ def register(groups: dict) -> None:
     e = add_command(groups["evaluate"], "planar", cmd_evaluate,
                     "the planar domain: trials.csv, summary.csv, summary.md (Table II layout)")
     add_evaluate_arguments(e, defaults)
+    if "record" in groups:
+        from ipd_drake.domains.planar.recorder import PlanarRecorderOptions
 
+        r = add_command(groups["record"], "planar", cmd_record,
+                        "drive the planar agent in the browser (arrows / WASD move, Q / E "
+                        "turn, 1 2 3 annotate) and record demonstrations")
+        add_record_arguments(r, default_rate_hz=PlanarRecorderOptions().rate_hz)

@@ -32,6 +32,12 @@ def _register(groups: dict) -> None:
     register(groups)
 
 
+def _show_demonstration(meshcat, demo):
+    from ipd_drake.domains.planar.replay import show_planar_demonstration
+
+    return show_planar_demonstration(meshcat, demo)
+
+
 def _report_spec():
     from ipd_drake.domains.planar.experiment import REPORT_SPEC
 
@@ -41,4 +47,4 @@ def _report_spec():
 ENTRY = DomainEntry(name="planar", title="the planar agent (paper Domain II)",
                     published_format="cairo_2d_sim", rules=_rules,
                     inspection_domain=_inspection_domain, register_commands=_register,
-                    report_spec=_report_spec)
+                    report_spec=_report_spec, show_demonstration=_show_demonstration)
