@@ -574,8 +574,8 @@ class RecorderSession:
             parts.append(self._message)
         else:
             if self._tick - self._info_tick >= self.options.info_period_s * self.rate_hz:
-                self._info = " · ".join(t for t in (self._driver.status_text(),
-                                                    self._kept_text()) if t)
+                self._info = " · ".join(t for t in (self._kept_text(),
+                                                    self._driver.status_text()) if t)
                 self._info_tick = self._tick
             if self._info and self._state != DONE:
                 parts.append(self._info)

@@ -46,12 +46,19 @@ def make_meshcat(port: int | None = None, *, show_stats_plot: bool = True) -> Me
 def publish_joint_path(meshcat: Meshcat, *, path: np.ndarray, scene: str | os.PathLike | None =
                        None, scene_text: str | None = None, model_instance: str = "sawyer",
                        duration_s: float | None = None, seconds_per_waypoint: float = 0.05,
-                       prefix: str = "scene") -> float:
+                       prefix: str = "scene", times: np.ndarray | None = None,
+                       visibility: Sequence[tuple[float, str, bool]] = ()) -> float:
     """Records an animation of ``path`` (M, nq) for the model instance's positions.
 
     The scene is built anew (a visual copy, independent of any planning plant) with a
     MeshcatVisualizer for its illustration geometry; the recording is published to ``meshcat``
     so the browser's animation controls (and :func:`export_static_html`) can replay it.
+
+    Args:
+        times: (M,) increasing times of the waypoints (s, e.g. a demonstration's); replaces
+            ``duration_s`` and ``seconds_per_waypoint``.
+        visibility: (time s, Meshcat path, visible) changes animated with the path (e.g. the
+            constraint regions active at that time).
 
     Returns:
         The animation's duration (s).
@@ -70,15 +77,23 @@ def publish_joint_path(meshcat: Meshcat, *, path: np.ndarray, scene: str | os.Pa
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     visualizer = _find_visualizer(diagram)
-    dt = (duration_s / max(1, path.shape[0] - 1)) if duration_s else seconds_per_waypoint
+    if times is None:
+        dt = (duration_s / max(1, path.shape[0] - 1)) if duration_s else seconds_per_waypoint
+        times = np.arange(path.shape[0]) * dt
+    times = np.asarray(times, dtype=float) - float(times[0])
+    if times.shape != (path.shape[0],) or np.any(np.diff(times) <= 0):
+        raise ValueError("times must be (M,) strictly increasing, one per waypoint")
     visualizer.StartRecording(set_transforms_while_recording=False)
-    for k, q in enumerate(path):
-        context.SetTime(k * dt)
+    for t, q in zip(times, path, strict=True):
+        context.SetTime(float(t))
         plant.SetPositions(plant_context, instance, q)
         diagram.ForcedPublish(context)
     visualizer.StopRecording()
+    animation = visualizer.get_mutable_recording()
+    for t, where, visible in visibility:
+        animation.SetProperty(animation.frame(float(t)), where, "visible", bool(visible))
     visualizer.PublishRecording()
-    return (path.shape[0] - 1) * dt
+    return float(times[-1])
 
 
 def _find_visualizer(diagram) -> MeshcatVisualizer:

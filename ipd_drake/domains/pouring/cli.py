@@ -1,4 +1,4 @@
-"""The pouring domain's commands: ``demo pouring`` and ``evaluate pouring``."""
+"""The pouring domain's commands: ``demo pouring``, ``evaluate pouring``, ``record pouring``."""
 
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ from ipd_drake.cli.common import (
     EXIT_FAILURE,
     add_command,
     add_evaluate_arguments,
+    add_record_arguments,
     add_synthetic_arguments,
     dump_config_if_asked,
     evaluation_config,
     non_negative_int,
     positive_int,
     run_batch_command,
+    run_record_command,
 )
 from ipd_drake.domains.pouring.experiment import REPORT_SPEC, PouringEvaluationConfig
 from ipd_drake.evaluation.config import IP_METHODS
@@ -85,8 +87,19 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    """``record pouring``: drive the Sawyer's hand in the browser and record demonstrations."""
+    from ipd_drake import domains
+    from ipd_drake.domains.pouring.recorder import PouringDriver, PouringRecorderOptions
+
+    entry = domains.get("pouring")
+    options = PouringRecorderOptions(obstacle=args.obstacle)
+    return run_record_command(args, make_driver=lambda: PouringDriver(options),
+                              rules=entry.rules(), inspection_domain=entry.inspection_domain)
+
+
 def register(groups: dict) -> None:
-    """Adds ``demo pouring`` and ``evaluate pouring``."""
+    """Adds ``demo pouring``, ``evaluate pouring`` and ``record pouring``."""
     defaults = PouringEvaluationConfig()
     p = add_command(groups["demo"], "pouring", cmd_demo,
                     "the pouring task (paper Domain III): plan, print, write a static Meshcat "
@@ -110,3 +123,12 @@ def register(groups: dict) -> None:
     e = add_command(groups["evaluate"], "pouring", cmd_evaluate,
                     "the pouring task: trials.csv, summary.csv, summary.md (Table III layout)")
     add_evaluate_arguments(e, defaults, obstacles=True, segment_planners=True)
+    if "record" in groups:
+        from ipd_drake.domains.pouring.recorder import PouringRecorderOptions
+
+        r = add_command(groups["record"], "pouring", cmd_record,
+                        "drive the Sawyer's hand in the browser (W A S D Q E move, I K U O J L "
+                        "tilt and turn, 1 2 3 annotate) and record demonstrations")
+        add_record_arguments(r, default_rate_hz=PouringRecorderOptions().rate_hz)
+        r.add_argument("--obstacle", action="store_true",
+                       help="with the narrow-gap obstacle of the paper's obstacle condition")

@@ -38,6 +38,12 @@ def _register(groups: dict) -> None:
     register(groups)
 
 
+def _show_demonstration(meshcat, demo):
+    from ipd_drake.domains.pouring.replay import show_pouring_demonstration
+
+    return show_pouring_demonstration(meshcat, demo)
+
+
 def _report_spec():
     from ipd_drake.domains.pouring.experiment import REPORT_SPEC
 
@@ -47,4 +53,5 @@ def _report_spec():
 ENTRY = DomainEntry(name="pouring", title="pouring with a Sawyer (paper Domain III)",
                     published_format="cairo_sawyer", rules=_rules,
                     inspection_domain=_inspection_domain, inspect_extras=_inspect_extras,
-                    register_commands=_register, report_spec=_report_spec)
+                    register_commands=_register, report_spec=_report_spec,
+                    show_demonstration=_show_demonstration)

@@ -1,4 +1,5 @@
-"""Meshcat replay of a pouring run: the trajectory, the constraint regions, keyframes."""
+"""Meshcat replays of pouring: a planned run (trajectory, constraint regions, keyframes) and a
+recorded demonstration (its annotated regions animated with it)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,13 @@ import numpy as np
 from pydrake.geometry import Meshcat, Rgba
 from pydrake.math import RigidTransform
 
-from ipd_drake.viz.meshcat import draw_box_region, draw_points, draw_polyline, publish_joint_path
+from ipd_drake.viz.meshcat import (
+    draw_box_region,
+    draw_cylinder_region,
+    draw_points,
+    draw_polyline,
+    publish_joint_path,
+)
 
 
 def show_pouring_result(meshcat: Meshcat, *, scene: str, path: np.ndarray, kinematics,
@@ -63,3 +70,51 @@ def show_pouring_run(meshcat: Meshcat, run) -> float:
         kinematics=run.problem.kinematics, receptacle_xy=c.receptacle_xy_m,
         centring_half_width_m=c.centring_bound_m, min_height_m=c.min_height_m,
         keyframe_q=keyframes, intersection_q=np.array([p.q for p in run.plan.intersection_points]))
+
+
+def show_pouring_demonstration(meshcat: Meshcat, demo, *, obstacle: bool | None = None) -> float:
+    """Replays a pouring demonstration with the regions of the constraints it annotates.
+
+    The regions are the demonstration-time definitions (a 0.075 m column over the receptacle,
+    the height plane; bright while their constraint is annotated, faint otherwise), with
+    right_hand's trace, animated at the demonstration's own times.
+
+    Args:
+        meshcat: the Meshcat to draw into.
+        demo: a pouring :class:`~ipd_drake.lfd.demonstrations.Demonstration` (7 joint angles).
+        obstacle: draw the narrow-gap obstacle; None reads the recorder's metadata (False when
+            the file does not say).
+
+    Returns:
+        The replay's duration (s).
+    """
+    from ipd_drake.domains.pouring.constraints import PouringConstraintsConfig
+    from ipd_drake.domains.pouring.scene import scene_url
+    from ipd_drake.robots import sawyer
+
+    if obstacle is None:
+        driver = demo.metadata.get("recorder", {}).get("driver", {})
+        obstacle = bool(driver.get("obstacle", False)) if isinstance(driver, dict) else False
+    c = PouringConstraintsConfig.demonstration_time()
+    kinematics = sawyer.kinematics_alone()
+    path = np.asarray(demo.configurations, dtype=float)
+    regions = {2: "constraints/centring", 3: "constraints/height"}
+    for state, alpha in (("on", 0.35), ("off", 0.08)):
+        draw_cylinder_region(meshcat, f"{regions[2]}/{state}", radius=c.centring_bound_m,
+                             length=0.88, rgba=Rgba(0.2, 0.8, 0.3, alpha),
+                             X_WC=RigidTransform([c.receptacle_xy_m[0], c.receptacle_xy_m[1],
+                                                  0.21]))
+        draw_box_region(meshcat, f"{regions[3]}/{state}", size=(0.9, 1.6, 0.004),
+                        X_WB=RigidTransform([0.75, 0.0, c.min_height_m]),
+                        rgba=Rgba(0.2, 0.45, 1.0, alpha))
+    draw_polyline(meshcat, "trajectory/right_hand", np.array([kinematics.p_WE(q) for q in path]))
+    changes = []
+    shown = None
+    for t, ids in zip(demo.times, demo.active_constraints, strict=True):
+        if ids != shown:
+            for cid, where in regions.items():
+                changes.append((t - demo.times[0], f"{where}/on", cid in ids))
+                changes.append((t - demo.times[0], f"{where}/off", cid not in ids))
+            shown = ids
+    return publish_joint_path(meshcat, path=path, scene=scene_url(obstacle),
+                              times=np.asarray(demo.times), visibility=changes)
