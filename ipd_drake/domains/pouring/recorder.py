@@ -26,6 +26,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import Box, Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import (
@@ -147,6 +148,7 @@ class PouringDriver:
         self._q = np.array(POURING_START_Q, dtype=float)
         if not self._valid(self._q):
             raise ValueError("the pouring start configuration collides or leaves the limits")
+        self._target: RigidTransform | None = None  # the commanded pose of right_hand
         self._visual = None
         self._shown = {}
 
@@ -156,6 +158,7 @@ class PouringDriver:
 
     def reset(self) -> np.ndarray:
         self._q = np.array(POURING_START_Q, dtype=float)
+        self._target = None
         return self.q
 
     # ------------------------------------------------------------------ motion
@@ -195,17 +198,38 @@ class PouringDriver:
                 out += np.concatenate([d[:3] * turn, d[3:] * step])
         return out
 
+    def _pose_error(self, X_WE: RigidTransform) -> np.ndarray:
+        """(6,) [rotation vector; translation] from X_WE to the commanded pose, world frame."""
+        R_err = self._target.rotation().multiply(X_WE.rotation().inverse())
+        angle_axis = R_err.ToAngleAxis()
+        return np.concatenate([angle_axis.axis() * angle_axis.angle(),
+                               self._target.translation() - X_WE.translation()])
+
     def apply(self, commands: Sequence[str], *, motion: np.ndarray | None, dt_s: float,
               active: frozenset[int]) -> StepResult:
-        """One differential-IK step toward the commands' twist (plus the gamepad's)."""
+        """One differential-IK step toward the commanded hand pose.
+
+        The commands' twist (plus the gamepad's) moves a commanded pose of right_hand, and each
+        step asks for the whole way from the actual pose to it: the hand does not drift from
+        linearisation, as open-loop velocity steps would (about 3 % of the distance). A refused
+        step puts the commanded pose back onto the hand.
+        """
         displacement = self.twist(commands)
         if motion is not None:
             displacement = displacement + np.asarray(motion, dtype=float)
         if not displacement.any():
             return StepResult()
         q = self._q
-        J = self.kinematics.jacobian(q)
-        V = displacement / dt_s
+        X_WE, J = self.kinematics.pose_and_jacobian(q)
+        if self._target is None:
+            self._target = X_WE
+        w = displacement[:3]
+        R_step = (RotationMatrix(AngleAxis(np.linalg.norm(w), w / np.linalg.norm(w)))
+                  if w.any() else RotationMatrix())
+        previous_target = self._target
+        self._target = RigidTransform(R_step.multiply(self._target.rotation()),
+                                      self._target.translation() + displacement[3:])
+        V = self._pose_error(X_WE) / dt_s
         params = DifferentialInverseKinematicsParameters(len(q), len(q))
         params.set_time_step(dt_s)
         params.set_nominal_joint_position(q)
@@ -214,6 +238,7 @@ class PouringDriver:
         result = DoDifferentialInverseKinematics(q, np.zeros(len(q)), V, J, params)
         if (result.status != DifferentialInverseKinematicsStatus.kSolutionFound
                 or result.joint_velocities is None):
+            self._target = previous_target
             return StepResult(refused=self._limit_reason(q, J, V, dt_s))
         q_next = np.clip(q + np.asarray(result.joint_velocities).ravel() * dt_s, self.lower,
                          self.upper)
@@ -222,8 +247,16 @@ class PouringDriver:
         if not (checked_collision_query(self.checker.CheckConfigCollisionFree, full_next)
                 and checked_collision_query(self.checker.CheckEdgeCollisionFree, full,
                                             full_next)):
+            self._target = X_WE
             return StepResult(refused=self._collision_reason(q_next))
         self._q = q_next
+        # Against a limit the hand falls behind the commanded pose: keep the two within two
+        # steps, so that a reversed key moves the hand at once.
+        error = self._pose_error(self.kinematics.X_WE(q_next))
+        if (np.linalg.norm(error[3:]) > 2 * self.options.step_m
+                or np.linalg.norm(error[:3]) > 2 * math.radians(self.options.turn_deg)):
+            self._target = self.kinematics.X_WE(q_next)
+            return StepResult(moved=True, refused=self._limit_reason(q, J, V, dt_s))
         return StepResult(moved=True)
 
     def gamepad_motion(self, axes: Sequence[float], button_values: Sequence[float],
