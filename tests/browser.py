@@ -119,27 +119,29 @@ class Browser:
         return path
 
     # -------------------------------------------------------------- keys
-    def press(self, key: str, n: int = 1, pause: float = 0.02) -> None:
-        """``n`` presses of ``key`` (a character or a selenium Keys value), ``pause`` s apart."""
+    def type(self, keys, *, chunk: int | None = None, between_s: float = 0.0) -> None:
+        """Presses each key of ``keys`` (characters or selenium Keys values) once, in order.
+
+        The keys go in chains of ``chunk`` (all at once when None) with ``between_s`` s between
+        chains. A WebDriver pause action inside a chain costs far more than asked for on a
+        loaded machine (0.1 s for 0.005 s), so pacing is done between chains.
+        """
         from selenium.webdriver.common.action_chains import ActionChains
 
-        chain = ActionChains(self.driver)
-        for _ in range(n):
-            chain.send_keys(key)
-            if pause:
-                chain.pause(pause)
-        chain.perform()
+        keys = list(keys)
+        size = chunk or max(1, len(keys))
+        for start in range(0, len(keys), size):
+            chain = ActionChains(self.driver)
+            for key in keys[start:start + size]:
+                chain.send_keys(key)
+            chain.perform()
+            if between_s and start + size < len(keys):
+                time.sleep(between_s)
 
-    def type(self, keys: str, pause: float = 0.02) -> None:
-        """Presses each character of ``keys`` once, in order."""
-        from selenium.webdriver.common.action_chains import ActionChains
-
-        chain = ActionChains(self.driver)
-        for key in keys:
-            chain.send_keys(key)
-            if pause:
-                chain.pause(pause)
-        chain.perform()
+    def press(self, key: str, n: int = 1, *, chunk: int | None = None,
+              between_s: float = 0.0) -> None:
+        """``n`` presses of ``key`` (see :meth:`type`)."""
+        self.type([key] * n, chunk=chunk, between_s=between_s)
 
     def hold(self, key: str, code: str, key_code: int, repeats: int, period: float = 0.04):
         """A held key as a browser sends it: one keydown, ``repeats`` auto-repeats, a keyup."""
@@ -189,7 +191,13 @@ class RecorderProcess:
 
     def __init__(self, *args: str, cwd: str | os.PathLike | None = None,
                  timeout: float = 60.0):
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        import ipd_drake
+
+        # The same ipd_drake as this test's, whatever the working folder.
+        root = str(Path(ipd_drake.__file__).resolve().parents[1])
+        path = os.environ.get("PYTHONPATH", "")
+        env = dict(os.environ, PYTHONUNBUFFERED="1",
+                   PYTHONPATH=root + (os.pathsep + path if path else ""))
         self.process = subprocess.Popen(
             [sys.executable, "-m", "ipd_drake.cli", "record", *args], cwd=cwd, env=env,
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -245,3 +253,92 @@ class RecorderProcess:
         if self.process.poll() is None:
             self.process.kill()
             self.process.wait(timeout=10)
+
+
+# ------------------------------------------------------------------ the planar task by key
+#: The planar task's constraint-set sequence, as the paper's participants annotated it.
+PLANAR_SEQUENCE = [(), (1,), (1, 2), (2,), (2, 3), (3,)]
+
+
+def planar_heading_keys(start_x: float, end_x: float, *, y: float = 895.0,
+                        target=(805.0, 500.0), heading_deg: float = -45.0,
+                        step_px: float = 5.0, turn_deg: float = 2.5) -> tuple[str, float]:
+    """Keys along the top green line from ``start_x`` to ``end_x``: a step right ("d"), then
+    as many clockwise turns ("e") as keep the heading aimed at the target within half a turn.
+
+    Returns:
+        (the keys, the heading reached in degrees).
+    """
+    import math
+
+    keys = []
+    x = start_x
+    while x < end_x - 1e-9:
+        x += step_px
+        keys.append("d")
+        aim = math.degrees(math.atan2(target[1] - y, target[0] - x))
+        while heading_deg - aim > turn_deg / 2:
+            heading_deg -= turn_deg
+            keys.append("e")
+    return "".join(keys), heading_deg
+
+
+def drive_planar_task(page: Browser, *, chunk: int | None = None, between_s: float = 0.0,
+                      arrows: bool = False, hold: int = 0, overshoot: int = 0,
+                      idle_s: float = 0.0, gap_s: float = 0.3, on_top_line=None) -> None:
+    """Records the planar task with keys: () to the red line, (1) up it, (1,2) at the top
+    corner aimed at the X, (2) along the top line, (2,3) at the blue line, (3) down to the
+    goal; then stops. Starts with R (the page must show the ready status).
+
+    Args:
+        page: the recorder's page.
+        chunk, between_s: the pace (see :meth:`Browser.type`).
+        arrows: move with the arrow keys instead of W A S D.
+        hold: the last ``hold`` steps up the red line by a held key (auto-repeat).
+        overshoot: steps past each corner and back (a person's overshoot).
+        idle_s: extra standing still before each toggle.
+        gap_s: wait after a burst of keys, so that it is recorded before the next toggle.
+        on_top_line: called halfway along the top line (e.g. a screenshot).
+    """
+    from selenium.webdriver.common.keys import Keys
+
+    right, left, up, down = ((Keys.ARROW_RIGHT, Keys.ARROW_LEFT, Keys.ARROW_UP, Keys.ARROW_DOWN)
+                             if arrows else ("d", "a", "w", "s"))
+
+    def burst(key, n):
+        if n > 0:
+            page.press(key, n, chunk=chunk, between_s=between_s)
+
+    def toggle(cid, on):
+        time.sleep(gap_s + idle_s)
+        page.press(str(cid))
+        page.wait_label(f"[{'ON' if on else 'off'}] {cid}:", timeout=20)
+
+    page.press("r")
+    page.wait_label("status:", "REC")
+    burst(right, 61 + overshoot)
+    burst(left, overshoot)
+    toggle(1, True)
+    burst(up, 79 + overshoot - hold)
+    if hold:
+        page.hold("w", "KeyW", 87, repeats=hold - 1, period=0.0)
+    burst(down, overshoot)
+    burst("e", 18)
+    toggle(2, True)
+    toggle(1, False)
+    first, heading = planar_heading_keys(405.0, 805.0)
+    second, _ = planar_heading_keys(805.0, 1205.0, heading_deg=heading)
+    if arrows:
+        first, second = first.replace("d", right), second.replace("d", right)
+    page.type(first, chunk=chunk, between_s=between_s)
+    if on_top_line is not None:
+        time.sleep(gap_s)
+        on_top_line()
+    page.type(second, chunk=chunk, between_s=between_s)
+    toggle(3, True)
+    toggle(2, False)
+    burst(down, 79 + overshoot)
+    burst(up, overshoot)
+    time.sleep(gap_s)
+    page.press("p")
+    page.wait_label("status:", "paused")

@@ -5,12 +5,14 @@ recordings refer to), in the **world** axes through the hand's origin: W / S mov
 forward / back (world x), A / D left / right (y), Q / E up / down (z); I / K tilt the cup
 forward / back (about world y), U / O left / right (about world x), J / L turn it left / right
 about the vertical (which keeps an upright cup upright). The presses of one tick add up to one
-twist; Drake's ``DoDifferentialInverseKinematics`` turns it into joint velocities for one tick
-(``time_step`` 1 / rate), with the joint position limits (a margin inside) and the joint velocity
-limits as constraints, so a step never leaves the limits: a step toward a limit is shortened or
-refused ("right_j5 at its limit"). A step whose end, or the straight joint-space edge to it,
-collides (the arm or the cup against the table, the receptacle, the boxes; the arm against
-itself) is refused with the bodies named ("the cup would touch lower_box"); the arm stays.
+twist that moves a commanded pose of the hand; the hand follows it at up to 0.5 m/s and 90 deg/s
+(a burst of presses is carried out in full). Drake's ``DoDifferentialInverseKinematics`` turns
+each tick's share into joint velocities (``time_step`` 1 / rate), with the joint position
+limits (a margin inside) and the joint velocity limits as constraints, so a step never leaves
+the limits: a step toward a limit is shortened or refused ("right_j5 at its limit"). A step
+whose end, or the straight joint-space edge to it, collides (the arm or the cup against the
+table, the receptacle, the boxes; the arm against itself) is refused with the bodies named
+("the cup would touch lower_box"); the arm stays.
 
 A gamepad drives the same twist continuously (the left stick x / y, the right stick z and turn,
 the shoulder buttons and triggers tilt). The scene is the domain's workcell (with
@@ -95,6 +97,11 @@ class PouringRecorderOptions:
     step_m: float = 0.01
     # Rotation per key press (deg).
     turn_deg: float = 2.0
+    # The hand follows the presses at most this fast (m/s); a held key (about 30 presses per
+    # second) asks for 0.3 m/s.
+    max_speed_m_s: float = 0.5
+    # ... and turns or tilts at most this fast (deg/s).
+    max_turn_rate_deg_s: float = 90.0
     # Gamepad: a stick fully deflected moves the hand this fast (m/s).
     speed_m_s: float = 0.15
     # Gamepad: full deflection turns or tilts this fast (deg/s).
@@ -105,7 +112,8 @@ class PouringRecorderOptions:
     rate_hz: float = 20.0
 
     def validate(self) -> None:
-        for name in ("step_m", "turn_deg", "speed_m_s", "turn_rate_deg_s", "rate_hz"):
+        for name in ("step_m", "turn_deg", "max_speed_m_s", "max_turn_rate_deg_s", "speed_m_s",
+                     "turn_rate_deg_s", "rate_hz"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
@@ -205,31 +213,48 @@ class PouringDriver:
         return np.concatenate([angle_axis.axis() * angle_axis.angle(),
                                self._target.translation() - X_WE.translation()])
 
+    def _per_press(self, e: np.ndarray) -> np.ndarray:
+        """A twist in key presses (rotation / turn_deg, translation / step_m)."""
+        return np.concatenate([e[:3] / math.radians(self.options.turn_deg),
+                               e[3:] / self.options.step_m])
+
     def apply(self, commands: Sequence[str], *, motion: np.ndarray | None, dt_s: float,
               active: frozenset[int]) -> StepResult:
-        """One differential-IK step toward the commanded hand pose.
+        """Moves the commanded hand pose by the commands, then one differential-IK step of the
+        hand toward it.
 
-        The commands' twist (plus the gamepad's) moves a commanded pose of right_hand, and each
-        step asks for the whole way from the actual pose to it: the hand does not drift from
-        linearisation, as open-loop velocity steps would (about 3 % of the distance). A refused
-        step puts the commanded pose back onto the hand.
+        Every press moves a commanded pose of right_hand; the hand follows it at up to
+        ``max_speed_m_s`` and ``max_turn_rate_deg_s`` (so a burst of presses is carried out in
+        full, over a few ticks), asking each step for the way from the actual pose to the
+        commanded one: no drift from linearisation, as open-loop velocity steps would have
+        (about 3 % of the distance). When a step is refused (no solution, a collision) or
+        makes less than half the progress asked for (a joint limit), the commanded pose is put
+        back onto the hand, so that a reversed key moves it at once.
         """
-        displacement = self.twist(commands)
-        if motion is not None:
-            displacement = displacement + np.asarray(motion, dtype=float)
-        if not displacement.any():
-            return StepResult()
         q = self._q
         X_WE, J = self.kinematics.pose_and_jacobian(q)
         if self._target is None:
             self._target = X_WE
-        w = displacement[:3]
-        R_step = (RotationMatrix(AngleAxis(np.linalg.norm(w), w / np.linalg.norm(w)))
-                  if w.any() else RotationMatrix())
-        previous_target = self._target
-        self._target = RigidTransform(R_step.multiply(self._target.rotation()),
-                                      self._target.translation() + displacement[3:])
-        V = self._pose_error(X_WE) / dt_s
+        displacement = self.twist(commands)
+        if motion is not None:
+            displacement = displacement + np.asarray(motion, dtype=float)
+        if displacement.any():
+            w = displacement[:3]
+            R_step = (RotationMatrix(AngleAxis(np.linalg.norm(w), w / np.linalg.norm(w)))
+                      if w.any() else RotationMatrix())
+            self._target = RigidTransform(R_step.multiply(self._target.rotation()),
+                                          self._target.translation() + displacement[3:])
+        error = self._pose_error(X_WE)
+        if np.linalg.norm(self._per_press(error)) < 0.05:
+            return StepResult()  # there (within 5 % of a press)
+        # This tick's share of the way, within the speed limits.
+        request = error.copy()
+        for rows, limit in ((slice(0, 3), math.radians(self.options.max_turn_rate_deg_s)),
+                            (slice(3, 6), self.options.max_speed_m_s)):
+            norm = np.linalg.norm(request[rows])
+            if norm > limit * dt_s:
+                request[rows] *= limit * dt_s / norm
+        V = request / dt_s
         params = DifferentialInverseKinematicsParameters(len(q), len(q))
         params.set_time_step(dt_s)
         params.set_nominal_joint_position(q)
@@ -238,7 +263,7 @@ class PouringDriver:
         result = DoDifferentialInverseKinematics(q, np.zeros(len(q)), V, J, params)
         if (result.status != DifferentialInverseKinematicsStatus.kSolutionFound
                 or result.joint_velocities is None):
-            self._target = previous_target
+            self._target = X_WE
             return StepResult(refused=self._limit_reason(q, J, V, dt_s))
         q_next = np.clip(q + np.asarray(result.joint_velocities).ravel() * dt_s, self.lower,
                          self.upper)
@@ -250,12 +275,11 @@ class PouringDriver:
             self._target = X_WE
             return StepResult(refused=self._collision_reason(q_next))
         self._q = q_next
-        # Against a limit the hand falls behind the commanded pose: keep the two within two
-        # steps, so that a reversed key moves the hand at once.
-        error = self._pose_error(self.kinematics.X_WE(q_next))
-        if (np.linalg.norm(error[3:]) > 2 * self.options.step_m
-                or np.linalg.norm(error[:3]) > 2 * math.radians(self.options.turn_deg)):
-            self._target = self.kinematics.X_WE(q_next)
+        X_next = self.kinematics.X_WE(q_next)
+        asked = self._per_press(request)
+        made = self._per_press(error - self._pose_error(X_next))
+        if made.dot(asked) < 0.5 * asked.dot(asked):
+            self._target = X_next
             return StepResult(moved=True, refused=self._limit_reason(q, J, V, dt_s))
         return StepResult(moved=True)
 

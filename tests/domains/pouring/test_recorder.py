@@ -64,3 +64,15 @@ def test_steps_never_leave_the_joint_limits(dut):
     assert np.all(dut.q >= dut.lower - 1e-12) and np.all(dut.q <= dut.upper + 1e-12)
     reasons = {r.refused for r in results if r.refused}
     assert reasons, "400 turns of 2 deg never met a limit or an obstacle"
+
+
+def test_a_burst_of_presses_is_carried_out_in_full_at_the_speed_limit(dut):
+    dut.reset()
+    p0 = dut.kinematics.p_WE(dut.q)
+    dut.apply(["z+"] * 30, motion=None, dt_s=0.05, active=frozenset())
+    p1 = dut.kinematics.p_WE(dut.q)
+    # At most 0.5 m/s for one tick (less where a joint's velocity limit binds).
+    assert 0.5 * 0.025 < p1[2] - p0[2] <= 0.5 * 0.05 + 1e-6
+    for _ in range(20):
+        dut.apply([], motion=None, dt_s=0.05, active=frozenset())
+    np.testing.assert_allclose(dut.kinematics.p_WE(dut.q) - p0, [0, 0, 0.30], atol=1e-3)

@@ -1,0 +1,73 @@
+"""Bad use of the recorder in a real browser: saving nothing, a constraint the domain lacks,
+two tabs, the browser closed mid-recording, Ctrl-C: a clear message, no file, no crash."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+from browser import Browser, RecorderProcess, require_browser
+
+pytestmark = pytest.mark.browser
+
+
+def test_bad_use_leaves_nothing_behind(tmp_path):
+    require_browser()
+    from selenium.webdriver.common.keys import Keys
+
+    out = tmp_path / "demos"
+    recorder = RecorderProcess("planar", "--out", str(out), "--port", "0", cwd=tmp_path)
+    page = second = None
+    try:
+        page = Browser()
+        page.open(recorder.url)
+        page.press(Keys.RETURN)  # save with nothing recorded
+        page.wait_label("status:", "nothing to save")
+        page.press("4")  # the planar domain has constraints 1, 2, 3
+        page.wait_label("status:", "no constraint 4")
+        recorder.wait_output(r"no constraint 4 \(its constraints: 1, 2, 3\)", 10)
+        page.press("r")
+        page.wait_label("status:", "REC")
+        page.press("d", 10)
+        page.press("1")
+        page.wait_label("[ON] 1:")
+        # A second tab: both count, and the page says so.
+        first = page.driver.current_window_handle
+        page.driver.switch_to.new_window("tab")
+        page.open(recorder.url)
+        page.wait_label("status:", "2 tabs")
+        recorder.wait_output("2 browser tabs are connected", 10)
+        page.driver.close()
+        page.driver.switch_to.window(first)
+        # The browser closes mid-recording: the take pauses, nothing is written.
+        page.quit()
+        t = time.monotonic()
+        recorder.wait_output("the browser closed; recording paused", 10)
+        pause_s = time.monotonic() - t
+        assert recorder.process.poll() is None
+        assert not out.exists() or os.listdir(out) == []
+        # Back in a new browser: still paused, the take resumes with R.
+        second = Browser()
+        second.open(recorder.url)
+        second.wait_label("status:", "paused")
+        assert second.label("[ON] 1:")  # the annotation survived
+        second.press("r")
+        second.wait_label("status:", "REC")
+        second.press("d", 5)
+        # Ctrl-C with the page open: the process ends at once, the take is not saved.
+        t = time.monotonic()
+        recorder.process.send_signal(signal.SIGINT)
+        assert recorder.wait(timeout=10) == 130
+        exit_s = time.monotonic() - t
+    finally:
+        for b in (page, second):
+            if b is not None:
+                b.quit()
+        recorder.kill()
+    assert "interrupted: the take in progress was not saved" in recorder.output
+    assert "Traceback" not in recorder.output
+    assert not out.exists() or os.listdir(out) == []
+    assert exit_s < 3.0, f"Ctrl-C took {exit_s:.1f} s to end the command"
+    print(f"\nbrowser closed -> paused within {pause_s:.2f} s; Ctrl-C -> exit in {exit_s:.2f} s")
