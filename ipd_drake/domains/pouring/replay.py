@@ -116,5 +116,6 @@ def show_pouring_demonstration(meshcat: Meshcat, demo, *, obstacle: bool | None 
                 changes.append((t - demo.times[0], f"{where}/on", cid in ids))
                 changes.append((t - demo.times[0], f"{where}/off", cid not in ids))
             shown = ids
+    meshcat.SetCameraPose(np.array([1.9, 1.3, 0.8]), np.array([0.6, -0.1, -0.1]))
     return publish_joint_path(meshcat, path=path, scene=scene_url(obstacle),
                               times=np.asarray(demo.times), visibility=changes)

@@ -9,7 +9,14 @@ import time
 
 import numpy as np
 import pytest
-from browser import PLANAR_SEQUENCE, Browser, RecorderProcess, drive_planar_task, listen_addresses
+from browser import (
+    PLANAR_SEQUENCE,
+    Browser,
+    RecorderProcess,
+    drive_planar_task,
+    listen_addresses,
+    wait_until,
+)
 from browser import require_browser as _require_browser
 from testing_paths import REPO
 
@@ -38,6 +45,23 @@ def _check_planar_file(path, rate_hz=50.0):
     np.testing.assert_allclose(demo.configurations[-1][:2], [1205.0, 500.0])
     assert math.degrees(demo.configurations[-1][2]) == pytest.approx(-135.0)
     return demo, inspect_demonstration(demo, entry.inspection_domain())
+
+
+def _colour(image, channel: int) -> int:
+    """Pixels strongly of one colour channel (0 red, 1 green, 2 blue), whatever the shading."""
+    rgb = image[..., :3]
+    others = np.delete(rgb, channel, axis=-1).max(axis=-1)
+    return int(((rgb[..., channel] > 0.5) & (rgb[..., channel] - others > 0.35)).sum())
+
+
+def _rendered(page):
+    import io
+
+    from PIL import Image
+
+    image = np.asarray(Image.open(io.BytesIO(page.driver.get_screenshot_as_png()))
+                       .convert("RGB"), dtype=float) / 255.0
+    return (image,) if _colour(image, 2) > 300 else None
 
 
 def test_record_planar_with_the_keys(require_browser, tmp_path):
@@ -75,6 +99,21 @@ def test_record_planar_with_the_keys(require_browser, tmp_path):
     assert all(s["satisfied_share"] == 1.0 for s in info["segments"]), info["segments"]
     assert f"saved {path}" in recorder.output and "kept: () 100%" in recorder.output
     assert exit_s < 5.0, f"the command took {exit_s:.1f} s to exit after the browser closed"
+    # The replay: a static page that opens without a server and draws the 2-D world.
+    from ipd_drake.cli import main
+
+    assert main(["demos", "show", str(path)]) == 0
+    html = path.with_suffix(".html")
+    page = Browser()
+    try:
+        page.driver.get(html.as_uri())
+        (image,) = wait_until(lambda: _rendered(page), 30, period=0.5,
+                              what="the replay drawn")
+    finally:
+        page.quit()
+    rgb = image[..., :3]
+    orange = (rgb[..., 0] > 0.7) & (rgb[..., 1] > 0.35) & (rgb[..., 1] < 0.75) & (rgb[..., 2] < 0.3)
+    assert _colour(image, 2) > 300 and orange.sum() > 50  # the blue line active, the agent
     print(f"\nrecorded {demo.num_ticks} samples ({demo.duration_s:.1f} s) in "
           f"{time.monotonic() - t0:.1f} s; exit {exit_s:.2f} s after the browser quit; "
           f"screenshot {shot}")
