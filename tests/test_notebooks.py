@@ -41,7 +41,8 @@ def test_domain3_pouring_notebook_runs(monkeypatch):
 
 @pytest.mark.notebook
 def test_domain2_planar_notebook_runs(monkeypatch):
-    assert "success: True" in _run_notebook("domain2_planar.ipynb", monkeypatch)
+    outputs = _run_notebook("domain2_planar.ipynb", monkeypatch)
+    assert "success: True" in outputs and "finished: recorded 1 take(s)" in outputs
 
 
 @pytest.mark.notebook
