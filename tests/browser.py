@@ -143,6 +143,31 @@ class Browser:
         """``n`` presses of ``key`` (see :meth:`type`)."""
         self.type([key] * n, chunk=chunk, between_s=between_s)
 
+    def fake_gamepad(self) -> None:
+        """A gamepad for the page: Meshcat's page polls ``navigator.getGamepads()`` every frame
+        and sends the first connected one to the server (headless Chromium has none)."""
+        self.driver.execute_script(
+            "window.__pad = {index: 0, connected: true, axes: [0, 0, 0, 0],"
+            " buttons: Array.from({length: 17}, () => ({value: 0}))};"
+            "navigator.getGamepads = () => [window.__pad];")
+
+    def set_gamepad(self, *, buttons: dict[int, float] | None = None,
+                    axes: list[float] | None = None) -> None:
+        """Sets the fake gamepad's buttons (index -> value) and axes."""
+        script = ""
+        for i, v in (buttons or {}).items():
+            script += f"window.__pad.buttons[{int(i)}].value = {float(v)};"
+        if axes is not None:
+            script += f"window.__pad.axes = {[float(a) for a in axes]};"
+        self.driver.execute_script(script)
+
+    def tap_gamepad(self, button: int, hold_s: float = 0.3) -> None:
+        """Presses and releases a gamepad button (held long enough for the server to poll)."""
+        self.set_gamepad(buttons={button: 1.0})
+        time.sleep(hold_s)
+        self.set_gamepad(buttons={button: 0.0})
+        time.sleep(hold_s)
+
     def hold(self, key: str, code: str, key_code: int, repeats: int, period: float = 0.04):
         """A held key as a browser sends it: one keydown, ``repeats`` auto-repeats, a keyup."""
         base = dict(key=key, code=code, windowsVirtualKeyCode=key_code,
