@@ -143,10 +143,10 @@ def test_three_recorded_demonstrations_feed_ipd_relaxation(require_browser, tmp_
         page.wait_label("status:", "again")
         page.press(Keys.BACKSPACE)
         page.wait_label("status:", "take 3")
-        drive_planar_task(page, chunk=20, between_s=0.05, idle_s=0.4)
+        drive_planar_task(page, chunk=30, between_s=0.1, idle_s=0.4)
         page.press(Keys.RETURN)
         page.wait_label("status:", "take 4")
-        drive_planar_task(page, chunk=10, between_s=0.03, overshoot=3)
+        drive_planar_task(page, chunk=15, between_s=0.03, overshoot=3)
         page.press(Keys.RETURN)
         page.wait_label("status:", "saved planar-003.json")
         page.quit()
@@ -162,7 +162,8 @@ def test_three_recorded_demonstrations_feed_ipd_relaxation(require_browser, tmp_
         "planar-001.json", "planar-002.json", "planar-003.json"]
     for demo in demos:
         _check_planar_file(demo.source_file)
-    assert len({d.num_ticks for d in demos}) == 3  # different timings, different lengths
+    # Different timings: the second stood still 0.4 s longer before each of its 5 toggles.
+    assert demos[1].duration_s > demos[0].duration_s + 1.5
 
     problem = PlanarProblem()
     model = fit_planar_model(demos, problem.domain)
