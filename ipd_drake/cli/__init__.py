@@ -3,9 +3,8 @@
 Command groups (``ipd-drake <group> <command> ...``): ``demos inspect``, ``demos show``,
 ``demo <domain>``, ``evaluate <domain>``, ``record <domain>``, ``report DIR``; each domain adds
 its own commands through its registry entry (:mod:`ipd_drake.domains`), in its folder's
-``cli.py``. Every command is thin: parse, load
-the config, call one package function, print. The package logs (INFO to stderr here, DEBUG with
-``--verbose``); the command line prints.
+``cli.py``. Every command is thin: parse, load the config, call one package function, print.
+The package logs (INFO to stderr here, DEBUG with ``--verbose``); the command line prints.
 
 Errors: bad input (files, flags, configs, output folders) prints one ``error: <message>`` line
 naming the file, field or flag, exit code 2; a planning failure exits with 1. Anything else is a

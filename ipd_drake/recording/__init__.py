@@ -6,6 +6,8 @@
   code, and the labels of some buttons show the recorder's state.
 * :mod:`~ipd_drake.recording.gamepad`: a gamepad's buttons and sticks mapped onto the same
   commands as the keys.
+* :mod:`~ipd_drake.recording.arm_teleop`: an arm's hand driven by key presses (twists through
+  Drake's differential IK, joint limits, colliding steps refused), for every Sawyer domain.
 * :mod:`~ipd_drake.recording.files`: where a take is written, atomically and never over an
   existing file.
 * :mod:`~ipd_drake.recording.session`: the recorder itself: the tick loop at the recording
