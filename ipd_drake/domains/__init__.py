@@ -68,6 +68,9 @@ class DomainEntry:
     report_spec: Callable[[], Any] | None = None
     # () -> its ExperimentHooks (domains with IPD-Relaxation trials and synthetic data).
     experiment: Callable[[], ExperimentHooks] | None = None
+    # (meshcat, demonstration) -> None: draws a demonstration and animates it in Meshcat
+    # (``demos show`` exports it as static HTML); None when the domain has no replay.
+    show_demonstration: Callable[[Any, Any], Any] | None = None
 
 
 def names() -> tuple[str, ...]:

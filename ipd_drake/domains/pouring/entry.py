@@ -38,6 +38,12 @@ def _register(groups: dict) -> None:
     register(groups)
 
 
+def _show_demonstration(meshcat, demo):
+    from ipd_drake.domains.pouring.replay import show_pouring_demonstration
+
+    return show_pouring_demonstration(meshcat, demo)
+
+
 def _report_spec():
     from ipd_drake.domains.pouring.experiment import REPORT_SPEC
 
@@ -57,4 +63,5 @@ ENTRY = DomainEntry(name="pouring", title="pouring with a Sawyer (paper Domain I
                     published_format="cairo_sawyer", rules=_rules,
                     inspection_domain=_inspection_domain, inspect_extras=_inspect_extras,
                     register_commands=_register, report_spec=_report_spec,
-                    experiment=_experiment)
+                    experiment=_experiment,
+                    show_demonstration=_show_demonstration)
