@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import (
     Box,
+    Cylinder,
     Meshcat,
     MeshcatParams,
     MeshcatVisualizer,
@@ -123,6 +124,13 @@ def draw_box_region(meshcat: Meshcat, path: str, *, X_WB: RigidTransform, size: 
     """A translucent box (a position region), centred at X_WB with full extents ``size`` (m)."""
     meshcat.SetObject(path, Box(*size), rgba)
     meshcat.SetTransform(path, X_WB)
+
+
+def draw_cylinder_region(meshcat: Meshcat, path: str, *, X_WC: RigidTransform, radius: float,
+                         length: float, rgba: Rgba = Rgba(0.2, 0.8, 0.3, 0.25)) -> None:
+    """A translucent cylinder along the frame's z axis (e.g. a centring region)."""
+    meshcat.SetObject(path, Cylinder(radius, length), rgba)
+    meshcat.SetTransform(path, X_WC)
 
 
 def export_static_html(meshcat: Meshcat, filename: str | os.PathLike) -> Path:
