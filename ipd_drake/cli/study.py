@@ -37,7 +37,9 @@ def cmd_study(args: argparse.Namespace) -> int:
     options = StudyOptions(study=args.study, levels=list(args.levels or []),
                            trials=args.trials, participants=args.study_participants,
                            ip_methods=list(args.ip_method), sampling=args.study_sampling,
-                           remedies=list(args.remedy_conditions), obstacle=args.obstacle_condition)
+                           remedies=list(args.remedy_conditions),
+                           remedy_methods=list(args.remedy_methods or []),
+                           obstacle=args.obstacle_condition)
     out_default = f"out/study_{args.study}_{args.domain}"
     config.out = args.out or out_default  # a study folder of its own, whatever the config says
     options.validate()
@@ -93,6 +95,9 @@ def register(top: argparse._SubParsersAction) -> None:
                        dest="remedy_conditions",
                        help="remedy conditions: off (the paper's protocol), on (retries), or "
                             "both (off)")
+        p.add_argument("--remedy-methods", nargs="+", choices=IP_METHODS, metavar="M",
+                       help="the methods the remedy's 'on' condition runs for (every "
+                            "--ip-method)")
         p.add_argument("--remedy-budget", type=positive_float, metavar="S",
                        help="wall-clock budget of one plan with its retries in s (120)")
         p.add_argument("--obstacle", choices=("yes", "no"), default="no",

@@ -86,6 +86,8 @@ class StudyOptions:
     sampling: str = "biased"
     # Remedy conditions ("off": the paper's protocol, "on": retries, see RemedyOptions).
     remedies: list[str] = dataclasses.field(default_factory=lambda: ["off"])
+    # The methods the remedy's "on" condition runs for (empty: every method of ip_methods).
+    remedy_methods: list[str] = dataclasses.field(default_factory=list)
     # Obstacle condition of domains that have one ("yes" / "no").
     obstacle: str = "no"
 
@@ -119,6 +121,9 @@ class StudyOptions:
         if self.sampling not in SAMPLINGS:
             raise ConfigError(f"sampling: choose from {', '.join(SAMPLINGS)}, got "
                               f"{self.sampling!r}")
+        if any(m not in self.ip_methods for m in self.remedy_methods):
+            raise ConfigError(f"remedy_methods: {self.remedy_methods} must be among the "
+                              f"ip_methods {self.ip_methods}")
         if not self.remedies or any(r not in REMEDIES for r in self.remedies):
             raise ConfigError(f"remedies: choose from {', '.join(REMEDIES)}, got "
                               f"{self.remedies}")
@@ -258,11 +263,13 @@ def study_demonstrations(options: StudyOptions, config: EvaluationConfig,
 
 def study_keys(domain: str, options: StudyOptions) -> list[StudyKey]:
     """Every trial of a study, in report order (level, remedy, method, trial)."""
+    with_remedy = options.remedy_methods or options.ip_methods
     return [StudyKey(domain, options.study, float(level), remedy,
                      f"synthetic_{t % options.participants + 1}", options.sampling, method,
                      options.obstacle, t)
             for level in options.resolved_levels() for remedy in options.remedies
-            for method in options.ip_methods for t in range(options.trials)]
+            for method in options.ip_methods if remedy == "off" or method in with_remedy
+            for t in range(options.trials)]
 
 
 def build_study(options: StudyOptions, config: EvaluationConfig, *, domain: str,

@@ -27,6 +27,12 @@ def test_keys_spread_trials_over_the_demonstrators():
     assert len(keys) == 2 * 2 * 4
     assert [k.participant for k in keys[:4]] == ["synthetic_1", "synthetic_2", "synthetic_3",
                                                  "synthetic_1"]
+    options = mut.StudyOptions("noise", levels=[0], trials=1, ip_methods=["CO", "OO"],
+                               remedies=["off", "on"], remedy_methods=["OO"])
+    assert [(k.remedy, k.ip_method) for k in mut.study_keys("planar", options)] == [
+        ("off", "CO"), ("off", "OO"), ("on", "OO")]
+    with pytest.raises(ConfigError, match="remedy_methods"):
+        dataclasses.replace(options, remedy_methods=["KF"]).validate()
 
 
 @pytest.mark.parametrize("study, levels, match", [
