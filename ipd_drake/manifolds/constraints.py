@@ -7,7 +7,9 @@ the distance past the nearest bound, ``g - clip(g, lo, hi)``, which is zero insi
 every constraint is an equality on its residual and one projection routine serves them all.
 
 Projection (:func:`project`) is the Jacobian pseudo-inverse / damped-least-squares iteration used
-by CBiRRT2 (Berenson et al., 2011) and by the paper's Domain I protocol.
+by CBiRRT2 (Berenson et al., 2011) and by the paper's Domain I protocol. Wrapped in a
+:class:`MovingCoordinatesConstraint` a constraint is projected over some coordinates only (the
+others stay bitwise unchanged).
 """
 
 from __future__ import annotations
@@ -138,6 +140,58 @@ class StackedConstraint:
 
     def __repr__(self) -> str:
         return f"StackedConstraint({list(self.constraints)!r})"
+
+
+class MovingCoordinatesConstraint:
+    """A constraint restricted to the coordinates that move: fixed columns of J are zero.
+
+    The residual is the wrapped constraint's; its Jacobian has the columns of the fixed
+    coordinates (``moving[i]`` False) set to zero. The damped least-squares step of
+    :func:`project` is ``-J^T (J J^T + lambda I)^-1 r``, so those coordinates get a zero step
+    and stay **bitwise** unchanged (two arms and a base: the arm that waits keeps its posture
+    while the others are projected). A residual that only fixed coordinates could reduce then
+    stays unsatisfied: the projection reports failure instead of moving them.
+    """
+
+    def __init__(self, constraint: ManifoldConstraint, moving: Sequence[bool] | np.ndarray):
+        """Wraps ``constraint``.
+
+        Args:
+            constraint: the constraint over all nq coordinates.
+            moving: (nq,) bool, True for the coordinates the projection may change.
+        """
+        moving = np.asarray(moving)
+        if moving.dtype != bool or moving.shape != (constraint.ambient_dim,):
+            raise ValueError(f"moving must be a ({constraint.ambient_dim},) bool mask, got "
+                             f"{moving.dtype} {moving.shape}")
+        self.constraint = constraint
+        self.moving = moving.copy()
+        self.moving.flags.writeable = False
+        self._fixed = np.flatnonzero(~self.moving)
+
+    @property
+    def ambient_dim(self) -> int:
+        return self.constraint.ambient_dim
+
+    @property
+    def codim(self) -> int:
+        return self.constraint.codim
+
+    @property
+    def tolerance(self) -> np.ndarray:
+        return self.constraint.tolerance
+
+    def value(self, q: np.ndarray) -> np.ndarray:
+        return self.constraint.value(q)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        J = np.array(self.constraint.jacobian(q), dtype=float)
+        J[:, self._fixed] = 0.0
+        return J
+
+    def __repr__(self) -> str:
+        return (f"MovingCoordinatesConstraint({self.constraint!r}, "
+                f"moving={int(self.moving.sum())}/{self.ambient_dim})")
 
 
 def combine(constraints: Sequence[ManifoldConstraint], ambient_dim: int) -> ManifoldConstraint:

@@ -63,3 +63,46 @@ def test_band_residual_and_slope():
     np.testing.assert_allclose(mut.band_residual(g, 0.0, 1.0), [-1.0, 0.0, 2.0])
     np.testing.assert_allclose(mut.band_slope(g, 0.0, 1.0), [1.0, 0.0, 1.0])
     assert mut.band_residual(2.0, 0.0, 1.0) == 1.0 and mut.band_slope(0.5, 0.0, 1.0) == 0.0
+
+
+class Plane3:
+    """q0 + q1 + q2 = 1 in 3-D."""
+
+    ambient_dim = 3
+    codim = 1
+    tolerance = np.array([1e-3])
+
+    def value(self, q):
+        return np.array([q.sum() - 1.0])
+
+    def jacobian(self, q):
+        return np.ones((1, 3))
+
+
+def test_moving_coordinates_projection_leaves_fixed_coordinates_bitwise_unchanged():
+    moving = np.array([True, False, True])
+    dut = mut.MovingCoordinatesConstraint(Plane3(), moving)
+    assert isinstance(dut, mut.ManifoldConstraint)
+    assert dut.codim == 1 and dut.ambient_dim == 3
+    q0 = np.array([0.3, 0.123456789, 2.0])
+    np.testing.assert_array_equal(dut.jacobian(q0), [[1.0, 0.0, 1.0]])
+    np.testing.assert_array_equal(dut.value(q0), Plane3().value(q0))
+    r = mut.project(q0, dut)
+    assert r.success and abs(r.q.sum() - 1.0) <= 1e-5
+    assert r.q[1] == q0[1]  # bitwise
+    # The minimum-norm step over the moving coordinates splits the correction evenly.
+    assert r.q[0] - q0[0] == pytest.approx(r.q[2] - q0[2])
+
+
+def test_moving_coordinates_cannot_satisfy_a_residual_of_fixed_coordinates():
+    dut = mut.MovingCoordinatesConstraint(Plane3(), np.array([False, False, False]))
+    r = mut.project(np.array([1.0, 1.0, 1.0]), dut)
+    assert not r.success
+    np.testing.assert_array_equal(r.q, [1.0, 1.0, 1.0])
+
+
+def test_moving_coordinates_mask_is_checked():
+    with pytest.raises(ValueError, match="bool mask"):
+        mut.MovingCoordinatesConstraint(Plane3(), np.array([1, 0, 1]))
+    with pytest.raises(ValueError, match="bool mask"):
+        mut.MovingCoordinatesConstraint(Plane3(), np.array([True, False]))
