@@ -16,8 +16,16 @@ Our file format (schema version 1) is a JSON object::
       "times": [...],                    # (N,) seconds, strictly increasing
       "configurations": [[...], ...],    # (N, nq) in the domain's world frame and units
       "active_constraints": [[1], [1, 2], ...],  # (N,) lists of int constraint ids
+      "coordinate_groups": {"sawyer_1": [0, ..., 6], "mobile_base": [7, 8], ...},  # optional
       "metadata": {...}                  # optional, free-form JSON
     }
+
+``coordinate_groups`` (optional) names groups of configuration columns, e.g. the robots of a
+multi-robot demonstration (two arms and a mobile base: which columns belong to which robot).
+Each group is a non-empty list of column indices in ``[0, nq)``; no index belongs to two groups;
+columns in no group are allowed. It was added without a version change: it is optional, files
+without it read as before (no groups) and files are written without the key when a
+demonstration has no groups, so schema version 1 files stay valid both ways.
 
 Files ending in ``.json.gz`` are read and written gzip-compressed.
 """
@@ -83,6 +91,8 @@ class Demonstration:
         source_file: the file the demonstration was read from ("" when made in memory).
         configuration_names: (nq,) names of the configuration coordinates.
         metadata: free-form extra data (JSON-serialisable), e.g. recorded end-effector poses.
+        coordinate_groups: named groups of configuration columns (e.g. per robot: ``{"sawyer_1":
+            (0, ..., 6), "mobile_base": (7, 8), ...}``); empty when the demonstration has none.
     """
 
     times: np.ndarray
@@ -93,10 +103,25 @@ class Demonstration:
     source_file: str = ""
     configuration_names: tuple[str, ...] = ()
     metadata: dict[str, Any] = dataclasses.field(default_factory=dict)
+    coordinate_groups: dict[str, tuple[int, ...]] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         validate_arrays(self.times, self.configurations, self.active_constraints,
                         file=self.source_file or None)
+        groups = validate_coordinate_groups(self.coordinate_groups, self.configurations.shape[1],
+                                            file=self.source_file or None)
+        object.__setattr__(self, "coordinate_groups", groups)
+
+    def group(self, name: str) -> np.ndarray:
+        """(N, len(group)) the columns of the named coordinate group.
+
+        Raises:
+            KeyError: no such group (the message lists the groups).
+        """
+        if name not in self.coordinate_groups:
+            raise KeyError(f"no coordinate group {name!r}; the demonstration has "
+                           f"{sorted(self.coordinate_groups) or 'none'}")
+        return self.configurations[:, list(self.coordinate_groups[name])]
 
     @property
     def num_ticks(self) -> int:
@@ -158,6 +183,45 @@ def validate_arrays(times: np.ndarray, configurations: np.ndarray,
             row=row, field="times")
 
 
+def validate_coordinate_groups(groups: Any, nq: int, *, file=None) -> dict[str, tuple[int, ...]]:
+    """Checks named coordinate groups against nq columns; returns them as name -> index tuple.
+
+    Raises:
+        DemonstrationFormatError: not a mapping of names to non-empty integer lists, an index
+            outside [0, nq), or an index in two groups (the message names the group).
+    """
+    field = "coordinate_groups"
+    if not isinstance(groups, dict):
+        raise DemonstrationFormatError(file, f"expected an object of name: [indices], got "
+                                       f"{type(groups).__name__}", field=field)
+    owner: dict[int, str] = {}
+    out: dict[str, tuple[int, ...]] = {}
+    for name, indices in groups.items():
+        if not isinstance(name, str) or not name:
+            raise DemonstrationFormatError(file, f"group names must be non-empty strings, got "
+                                           f"{name!r}", field=field)
+        if isinstance(indices, (str, bytes)) or not hasattr(indices, "__iter__"):
+            raise DemonstrationFormatError(file, f"group {name!r}: expected a list of column "
+                                           f"indices, got {type(indices).__name__}", field=field)
+        indices = list(indices)
+        if not indices:
+            raise DemonstrationFormatError(file, f"group {name!r} is empty", field=field)
+        for i in indices:
+            if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+                raise DemonstrationFormatError(file, f"group {name!r}: index {i!r} is not an "
+                                               "integer", field=field)
+            if not 0 <= int(i) < nq:
+                raise DemonstrationFormatError(file, f"group {name!r}: index {int(i)} is outside "
+                                               f"the {nq} configuration columns", field=field)
+            if int(i) in owner:
+                raise DemonstrationFormatError(
+                    file, f"column {int(i)} is in two groups ({owner[int(i)]!r} and {name!r})",
+                    field=field)
+            owner[int(i)] = name
+        out[name] = tuple(int(i) for i in indices)
+    return out
+
+
 def _open_text(path: Path, mode: str):
     if path.name.endswith(".gz"):
         return gzip.open(path, mode + "t", encoding="utf-8")
@@ -178,7 +242,7 @@ def read_json(path: str | os.PathLike) -> Any:
 
 
 def demonstration_to_dict(demo: Demonstration) -> dict[str, Any]:
-    return {
+    out = {
         "schema": SCHEMA_NAME,
         "schema_version": SCHEMA_VERSION,
         "domain": demo.domain,
@@ -190,6 +254,9 @@ def demonstration_to_dict(demo: Demonstration) -> dict[str, Any]:
         "active_constraints": [list(s) for s in demo.active_constraints],
         "metadata": demo.metadata,
     }
+    if demo.coordinate_groups:  # optional: files without groups stay as they were
+        out["coordinate_groups"] = {k: list(v) for k, v in demo.coordinate_groups.items()}
+    return out
 
 
 def _field(obj: dict, name: str, types, file, *, required: bool = True, default=None):
@@ -231,6 +298,7 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
     q_raw = _field(data, "configurations", list, file)
     active_raw = _field(data, "active_constraints", list, file)
     metadata = _field(data, "metadata", dict, file, required=False, default={})
+    groups_raw = _field(data, "coordinate_groups", dict, file, required=False, default={})
     times = np.empty(len(times_raw))
     for i, t in enumerate(times_raw):
         if not isinstance(t, (int, float)) or isinstance(t, bool):
@@ -263,10 +331,12 @@ def demonstration_from_dict(data: Any, *, file=None) -> Demonstration:
                                        field="configuration_names")
     # Validate here so that errors name the file being read, not the stored source_file.
     validate_arrays(times, configurations, active, file=file)
+    groups = validate_coordinate_groups(groups_raw, configurations.shape[1], file=file)
     return Demonstration(times=times, configurations=configurations,
                          active_constraints=tuple(active), domain=domain,
                          participant=participant, source_file=source or (str(file) if file else ""),
-                         configuration_names=tuple(str(n) for n in names), metadata=metadata)
+                         configuration_names=tuple(str(n) for n in names), metadata=metadata,
+                         coordinate_groups=groups)
 
 
 def save_demonstration(demo: Demonstration, path: str | os.PathLike) -> Path:

@@ -140,3 +140,38 @@ def test_in_memory_validation():
     assert "<memory>" in str(info.value)
     with pytest.raises(mut.DemonstrationFormatError, match="shape"):
         _make_demo(configurations=np.zeros((3, 3)))
+
+
+def test_coordinate_groups_round_trip(tmp_path):
+    dut = _make_demo(coordinate_groups={"agent": [0, 1], "heading": (2,)})
+    assert dut.coordinate_groups == {"agent": (0, 1), "heading": (2,)}
+    np.testing.assert_array_equal(dut.group("agent"), dut.configurations[:, :2])
+    with pytest.raises(KeyError, match="agent"):
+        dut.group("arm")
+    path = mut.save_demonstration(dut, tmp_path / "groups.json")
+    assert json.loads(path.read_text())["coordinate_groups"] == {"agent": [0, 1], "heading": [2]}
+    assert mut.load_demonstration(path).coordinate_groups == dut.coordinate_groups
+
+
+def test_files_without_coordinate_groups_stay_as_they_were(tmp_path):
+    data = mut.demonstration_to_dict(_make_demo())
+    assert "coordinate_groups" not in data  # an old reader sees the same keys as before
+    assert mut.demonstration_from_dict(data).coordinate_groups == {}
+
+
+@pytest.mark.parametrize("groups, reason", [
+    ([0, 1], "expected dict"),
+    ({"a": []}, "is empty"),
+    ({"a": [0, 3]}, "outside the 3 configuration columns"),
+    ({"a": [0, -1]}, "outside"),
+    ({"a": [0, 1], "b": [1, 2]}, "column 1 is in two groups"),
+    ({"a": [0.5]}, "not an integer"),
+    ({"a": 1}, "expected a list"),
+])
+def test_bad_coordinate_groups_name_the_field(tmp_path, groups, reason):
+    data = mut.demonstration_to_dict(_make_demo())
+    data["coordinate_groups"] = groups
+    path = _write(tmp_path, data)
+    with pytest.raises(mut.DemonstrationFormatError, match=reason) as info:
+        mut.load_demonstration(path)
+    _assert_names(info.value, path, None, "coordinate_groups")
