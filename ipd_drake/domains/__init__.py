@@ -24,6 +24,7 @@ from typing import Any
 #: Domain name -> module holding its ``ENTRY`` (a :class:`DomainEntry`).
 REGISTRY: dict[str, str] = {
     "biased-sampling": "ipd_drake.domains.biased_sampling.entry",
+    "handover": "ipd_drake.domains.handover.entry",
     "planar": "ipd_drake.domains.planar.entry",
     "pouring": "ipd_drake.domains.pouring.entry",
 }

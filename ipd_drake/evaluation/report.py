@@ -25,7 +25,7 @@ import dataclasses
 import logging
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from statistics import NormalDist
 from typing import Any
@@ -121,11 +121,14 @@ class ReportSpec:
         published: The paper's table for the domain, or None.
         stated_outcomes: What the paper says of a domain without a published table, per
             (sampling, ip_method) (e.g. Domain IV: ">= 30 %" for OO), shown beside ours.
+        extra_section: ``fn(trials) -> Markdown lines`` of the domain's own columns (e.g. the
+            hand-over's trap statistics), written after the comparison; None for none.
     """
 
     length_units: str = "the domain's units"
     published: PublishedTable | None = None
     stated_outcomes: Mapping[tuple[str, str], str] = dataclasses.field(default_factory=dict)
+    extra_section: Callable[[pd.DataFrame], list[str]] | None = None
 
 
 # ----------------------------------------------------------------------------- tables
@@ -473,6 +476,8 @@ def _write_domain_report(df: pd.DataFrame, domain: str, out: Path, suffix: str,
     if spec.stated_outcomes:
         lines += ["## Beside the paper's stated outcomes", "",
                   metrics.to_markdown(stated_outcomes_table(summary, spec.stated_outcomes))]
+    if spec.extra_section is not None:
+        lines += list(spec.extra_section(df))
     failures = df[df["outcome"].isin(batch.ENGINE_OUTCOMES)]
     if len(failures):
         lines += ["## Trials the engine recorded as failures", "",

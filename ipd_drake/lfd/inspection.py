@@ -24,7 +24,12 @@ from ipd_drake.manifolds.constraints import ManifoldConstraint, is_satisfied
 _logger = logging.getLogger(__name__)
 
 class InspectableDomain(Protocol):
-    """What inspection needs of a domain object."""
+    """What inspection needs of a domain object.
+
+    A domain whose constraints depend on the phase of the task (who holds the cup in the
+    hand-over) may also define ``constraint_for_segment(sequence, index)``, the constraint of
+    run ``index`` of a demonstration with set sequence ``sequence``; inspection then uses it.
+    """
 
     constraint_ids: Sequence[int]
 
@@ -69,10 +74,15 @@ def inspect_demonstration(demo: Demonstration, domain_obj: InspectableDomain, *,
                 f"(known: {sorted(known)})", row=row, field="active_constraints")
     constraints: dict[tuple[int, ...], ManifoldConstraint] = {}
     segments = []
-    for ids, first, end in demo.constraint_runs():
-        if ids not in constraints:
-            constraints[ids] = domain_obj.constraint_for_set(ids)
-        constraint = constraints[ids]
+    runs = demo.constraint_runs()
+    by_segment = getattr(domain_obj, "constraint_for_segment", None)
+    for k, (ids, first, end) in enumerate(runs):
+        if by_segment is not None:
+            constraint = by_segment([r[0] for r in runs], k)
+        else:
+            if ids not in constraints:
+                constraints[ids] = domain_obj.constraint_for_set(ids)
+            constraint = constraints[ids]
         q = demo.configurations[first:end]
         satisfied = sum(is_satisfied(constraint, q_i, scale=tolerance_scale) for q_i in q)
         segments.append({

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -42,14 +42,29 @@ def make_meshcat(port: int | None = None) -> Meshcat:
 
 
 def publish_joint_path(meshcat: Meshcat, *, path: np.ndarray, scene: str | os.PathLike | None =
-                       None, scene_text: str | None = None, model_instance: str = "sawyer",
+                       None, scene_text: str | None = None, model_instance: str | None = "sawyer",
                        duration_s: float | None = None, seconds_per_waypoint: float = 0.05,
-                       prefix: str = "scene") -> float:
+                       prefix: str = "scene",
+                       object_poses: Mapping[str, Sequence[RigidTransform]] | None = None
+                       ) -> float:
     """Records an animation of ``path`` (M, nq) for the model instance's positions.
 
     The scene is built anew (a visual copy, independent of any planning plant) with a
     MeshcatVisualizer for its illustration geometry; the recording is published to ``meshcat``
     so the browser's animation controls (and :func:`export_static_html`) can replay it.
+
+    Args:
+        meshcat: the Meshcat to draw into.
+        path: (M, nq) positions, one row per waypoint.
+        scene, scene_text: the scene directives (a ``package://`` URL or path, or YAML text).
+        model_instance: whose positions ``path`` holds; None for the plant's whole position
+            vector (several robots of one plant, e.g. two arms and a mobile base).
+        duration_s: the replay's length (s); None: ``seconds_per_waypoint`` per waypoint.
+        seconds_per_waypoint: time per waypoint when ``duration_s`` is None (s).
+        prefix: the Meshcat path of the scene's geometry.
+        object_poses: extra Meshcat objects (already set with ``meshcat.SetObject``) animated
+            with the robots: path -> M world poses, one per waypoint (e.g. a cup that changes
+            holder, which no single scene holds).
 
     Returns:
         The animation's duration (s).
@@ -57,23 +72,35 @@ def publish_joint_path(meshcat: Meshcat, *, path: np.ndarray, scene: str | os.Pa
     path = np.atleast_2d(np.asarray(path, dtype=float))
     if path.shape[0] == 0 or not np.isfinite(path).all():
         raise ValueError("publish_joint_path needs a non-empty, finite (M, nq) path")
+    for name, poses in (object_poses or {}).items():
+        if len(poses) != path.shape[0]:
+            raise ValueError(f"object {name!r} has {len(poses)} poses for {path.shape[0]} "
+                             "waypoints")
     robot = build_robot_diagram(scene=scene, scene_text=scene_text, meshcat=meshcat,
                                 meshcat_prefix=prefix)
     plant = robot.plant()
-    instance = plant.GetModelInstanceByName(model_instance)
-    if plant.num_positions(instance) != path.shape[1]:
-        raise ValueError(f"path has {path.shape[1]} columns; model instance '{model_instance}' "
-                         f"has {plant.num_positions(instance)} positions")
+    if model_instance is None:
+        instance, where, nq = None, "the plant", plant.num_positions()
+    else:
+        instance = plant.GetModelInstanceByName(model_instance)
+        where, nq = f"model instance '{model_instance}'", plant.num_positions(instance)
+    if nq != path.shape[1]:
+        raise ValueError(f"path has {path.shape[1]} columns; {where} has {nq} positions")
     diagram = robot
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     visualizer = _find_visualizer(diagram)
     dt = (duration_s / max(1, path.shape[0] - 1)) if duration_s else seconds_per_waypoint
-    visualizer.StartRecording(set_transforms_while_recording=False)
+    animation = visualizer.StartRecording(set_transforms_while_recording=False)
     for k, q in enumerate(path):
         context.SetTime(k * dt)
-        plant.SetPositions(plant_context, instance, q)
+        if instance is None:
+            plant.SetPositions(plant_context, q)
+        else:
+            plant.SetPositions(plant_context, instance, q)
         diagram.ForcedPublish(context)
+        for name, poses in (object_poses or {}).items():
+            animation.SetTransform(animation.frame(k * dt), name, poses[k])
     visualizer.StopRecording()
     visualizer.PublishRecording()
     return (path.shape[0] - 1) * dt

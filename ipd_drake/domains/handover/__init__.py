@@ -1,0 +1,1 @@
+"""The hand-over (paper Domain IV; placeholder docstring)."""

@@ -1,0 +1,120 @@
+"""The hand-over domain's commands: ``demo handover`` and ``evaluate handover``."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+from ipd_drake.atomic import output_folder
+from ipd_drake.cli.common import (
+    EXIT_FAILURE,
+    add_command,
+    add_evaluate_arguments,
+    add_synthetic_arguments,
+    dump_config_if_asked,
+    evaluation_config,
+    non_negative_int,
+    positive_int,
+    run_batch_command,
+)
+from ipd_drake.domains.handover.experiment import REPORT_SPEC, HandoverEvaluationConfig
+from ipd_drake.evaluation.config import IP_METHODS
+from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``demo handover``: demos -> keyframe model -> one IPD-Relaxation plan -> Meshcat replay."""
+    from ipd_drake.domains.handover.experiment import run_handover_demo
+    from ipd_drake.domains.handover.replay import show_handover_run
+    from ipd_drake.lfd.keyframes import format_sequence
+    from ipd_drake.viz.meshcat import export_static_html, make_meshcat, serve_until_interrupted
+
+    out = output_folder(args.out, flag="--out")
+    config = dataclasses.replace(
+        HandoverEvaluationConfig(), demos=args.demos or "", synthetic_participants=1,
+        synthetic_demos_per_participant=args.num_demos,
+        participants=[args.participant] if args.participant else [])
+    if args.synthetic_seed is not None:
+        config.synthetic_seed = args.synthetic_seed
+    else:
+        config.seed = args.seed
+    if args.synthetic_noise is not None:
+        config.synthetic_noise_level = args.synthetic_noise
+    config.validate()
+    run = run_handover_demo(config, method=args.ip_method, sampling=args.sampling,
+                            seed=args.seed)
+    scores, plan = run.scores, run.plan
+    source = args.demos or f"synthetic (seed {config.synthetic_base_seed()})"
+    print(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
+    print(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
+    holders = run.problem.holders(run.model.constraint_sequence)
+    for k, ids in enumerate(run.model.constraint_sequence):
+        moving = run.problem.moving(run.model.constraint_sequence, k)
+        print(f"  segment {k} {format_sequence([ids])}: cup held by {holders[k]}, "
+              f"{int(moving.sum())} moving coordinates")
+    for ip in plan.intersection_points:
+        print(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
+              f"{ip.violation:.3g} x tolerance, {1e3 * ip.solve_time_s:.1f} ms, base at "
+              f"({ip.q[7]:.2f}, {ip.q[8]:.2f}) m")
+    reason = scores["failure_reason"]
+    print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    if scores.get("side_a_enter"):
+        print(f"transfer A on the {scores['side_a_enter']} side of the wall's stem")
+    if plan.success:
+        print(f"path length: {scores['path_length']:.2f} (joint space, rad and m), base "
+              f"{scores['path_length_base_m']:.2f} m, cup {scores['path_length_cup_m']:.2f} m")
+        print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)"
+              f"   cup jump at a hand-over: {100 * scores['cup_jump_m']:.1f} cm")
+    print(f"planning time: {scores['planning_time_s']:.2f} s")
+    meshcat = make_meshcat(args.port)
+    if plan.success:
+        show_handover_run(meshcat, run)
+        html = export_static_html(meshcat, out / "handover_replay.html")
+        print(f"replay: {html} (opens in a browser without a server)")
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop", flush=True)
+        serve_until_interrupted(meshcat)
+    return 0 if scores["success"] else EXIT_FAILURE
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    """``evaluate handover``: the paper's Table IV conditions, trials.csv, summaries, plots."""
+    from ipd_drake.domains.handover.experiment import build_task, load_handover_participants
+
+    config = evaluation_config(args, HandoverEvaluationConfig)
+    if dump_config_if_asked(args, config):
+        return 0
+    out = output_folder(config.out, flag="--out")
+    task, keys = build_task(config, load_handover_participants(config))
+    result, code = run_batch_command(args, config, task, keys, desc="hand-over trials",
+                                     report_specs={"handover": REPORT_SPEC})
+    if result is not None:
+        print((out / "summary.md").read_text(encoding="utf-8"))
+    return code
+
+
+def register(groups: dict) -> None:
+    """Adds ``demo handover`` and ``evaluate handover``."""
+    defaults = HandoverEvaluationConfig()
+    p = add_command(groups["demo"], "handover", cmd_demo,
+                    "the cup hand-over (paper Domain IV): plan, print, write a static Meshcat "
+                    "replay of both arms, the base and the cup")
+    p.add_argument("--demos", metavar="PATH", help="demonstrations in our JSON format (a folder "
+                   "of participant folders or of files) instead of synthetic ones")
+    p.add_argument("--participant", help="which participant of --demos (default: the first)")
+    p.add_argument("--num-demos", type=positive_int,
+                   default=defaults.synthetic_demos_per_participant,
+                   help=f"synthetic demonstrations ({defaults.synthetic_demos_per_participant})")
+    add_synthetic_arguments(p, defaults)
+    p.add_argument("--ip-method", default="OO", choices=IP_METHODS)
+    p.add_argument("--sampling", default="biased", choices=SAMPLINGS)
+    p.add_argument("--meshcat", action="store_true",
+                   help="also serve the scene live on localhost until Ctrl-C")
+    p.add_argument("--port", type=positive_int, default=None,
+                   help="Meshcat's port (default: the first free one from 7000)")
+    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--out", default="out/demo_handover", help="output folder for the replay")
+    e = add_command(groups["evaluate"], "handover", cmd_evaluate,
+                    "the cup hand-over: trials.csv, summary.csv, summary.md (Table IV layout, "
+                    "beside the paper's stated outcomes)")
+    add_evaluate_arguments(e, defaults, segment_planners=True)

@@ -1,0 +1,435 @@
+"""Trials and batch evaluation of IPD-Relaxation on the hand-over (the paper's Table IV).
+
+Conditions: sampling (biased / uniform) x intersection-point method (KF / CO / OO), per
+participant (one keyframe model each); no obstacle condition. Trials run through the batch
+engine (:mod:`ipd_drake.evaluation.batch`).
+
+Metrics (rows: :class:`HandoverTrialRow`):
+
+* ``success``: every intersection point and every segment found (start and goal are exact);
+* ``path_length``: joint-space length of the trajectory over the 16 coordinates (rad for the
+  arms and m for the base, mixed: the planner's metric); ``path_length_base_m``: the base's
+  path in the plane (m); ``path_length_cup_m``: the cup's path in the world (m);
+* ``a2s``: FastDTW (radius 1, L1) over the **cup's world position** trace against the first
+  demonstration's (the cup is what the task is about and what all three robots share; joint
+  traces of three robots that move in turns would mostly measure waiting);
+* ``a2f``: share of the trajectory, interpolated every 0.01 (rad and m), within tolerance of its
+  segment's constraint with the segment's holder (the strict tolerance by default);
+* ``planning_time_s``: all planning work (intersection points, segments, smoothing,
+  densification);
+* the hand-over columns: ``handover_violation`` (the largest max_i |r_i| / tol_i of the two
+  hand-over points: <= 1 when the cup was really set down on and taken from the stand),
+  ``cup_jump_m`` (the largest jump of the cup's centre at a change of holder: what the holders'
+  fixed grasps do to a cup released anywhere in the transfer box, a few cm at most when the
+  points are on the sets) and ``side_a_enter`` / ``side_a_leave`` (``start`` or ``pocket``: the
+  side of the T-wall's stem where the base is at the two intersection points of transfer A; the
+  trap: only the start side connects to the start and to region B).
+
+This module does not use ``from __future__ import annotations``: its config is loaded with
+``yaml_load_typed``.
+"""
+
+import dataclasses
+import logging
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ipd_drake.domains.handover.constraints import PAPER_EPSILON, HandoverConstraintsConfig
+from ipd_drake.domains.handover.problem import (
+    DOMAIN_NAME,
+    HandoverProblem,
+    HandoverProblemConfig,
+    holders_along,
+)
+from ipd_drake.domains.handover.scene import BASE, COORDINATE_GROUPS
+from ipd_drake.domains.handover.synthetic import (
+    HandoverDemonstrationSetup,
+    HandoverDemonstratorOptions,
+    generate_handover_demonstrations,
+)
+from ipd_drake.evaluation import metrics
+from ipd_drake.evaluation.config import EvaluationConfig
+from ipd_drake.evaluation.report import ReportSpec
+from ipd_drake.evaluation.trials import IpdRelaxationTask, TrialKey, TrialRow, trial_keys
+from ipd_drake.lfd.demonstrations import Demonstration
+from ipd_drake.lfd.importers import load_participants, select_participants
+from ipd_drake.lfd.keyframes import KeyframeModel, KeyframeModelOptions, fit_keyframe_model
+from ipd_drake.lfd.validation import check_demonstrations
+from ipd_drake.planning.cbirrt import CbirrtOptions
+from ipd_drake.planning.segment import SmoothingOptions
+from ipd_drake.robots import sawyer
+from ipd_drake.sequencing.ipd_relaxation import SequencePlan, plan_ipd_relaxation
+
+_logger = logging.getLogger(__name__)
+
+#: The per-segment planning time limit (s; the paper's 30 s).
+SEGMENT_TIME_LIMIT_S = 30.0
+#: Spacing of the interpolation along which A2F is measured (rad and m).
+A2F_STEP = 0.01
+#: World x of the T-wall stem's centreline (m): the base at transfer A is on the start side
+#: when its x is below it, in the pocket when above.
+STEM_X_M = -0.40
+# Seed offset of the synthetic demonstrators (so their streams differ from the trials').
+_SYNTHETIC_STREAM = 60013
+
+
+def smoothing_defaults() -> SmoothingOptions:
+    """30 shortcut attempts per segment (stopped by count; 30 s is a safety net), then
+    projected densification to 0.05 (rad and m)."""
+    return SmoothingOptions(iterations=30, time_s=30.0, densify_step=0.05)
+
+
+def paper_smoothing() -> SmoothingOptions:
+    """The authors' budget: 5 s of shortcut smoothing per segment, stopped by the clock, and no
+    densification (pair it with :func:`paper_problem_config`'s loose tolerance)."""
+    return SmoothingOptions(iterations=1_000_000, time_s=5.0)
+
+
+def paper_problem_config() -> HandoverProblemConfig:
+    """The hand-over problem with the authors' loose constraint tolerance (epsilon 0.15)."""
+    return HandoverProblemConfig(
+        constraints=HandoverConstraintsConfig().with_tolerance(PAPER_EPSILON))
+
+
+@dataclasses.dataclass
+class HandoverEvaluationConfig(EvaluationConfig):
+    """A batch evaluation of the hand-over (``ipd-drake evaluate handover``).
+
+    Defaults: 20 trials, the paper's 0.35 step and 30 s per segment, one synthetic participant
+    with three demonstrations (the paper's demonstrator gave three).
+    """
+
+    trials: int = 20
+    synthetic_participants: int = 1
+    # CBiRRT2 (joint-space L2 over the moving coordinates; max_time_s is per segment).
+    planner: CbirrtOptions = dataclasses.field(
+        default_factory=lambda: sawyer.planner_defaults(SEGMENT_TIME_LIMIT_S))
+    # Shortcut smoothing and densification of every segment.
+    smoothing: SmoothingOptions = dataclasses.field(default_factory=smoothing_defaults)
+    # The hand-over problem.
+    problem: HandoverProblemConfig = dataclasses.field(default_factory=HandoverProblemConfig)
+    trial_time_budget_s: float = 900.0
+    out: str = "out/evaluate_handover"
+
+    def validate(self) -> None:
+        super().validate()
+        from ipd_drake.evaluation.config import ConfigError
+
+        try:
+            self.problem.validate()
+        except ValueError as e:
+            raise ConfigError(f"problem: {e}") from None
+
+
+@dataclasses.dataclass
+class HandoverTrialRow(TrialRow):
+    """A hand-over trial's row: the common columns plus the hand-over's own (see module)."""
+
+    # The base's path in the plane (m) and the cup's path in the world (m).
+    path_length_base_m: float = math.nan
+    path_length_cup_m: float = math.nan
+    # Largest normalised violation (max |r_i| / tol_i) of the two hand-over points.
+    handover_violation: float = math.nan
+    # Largest jump of the cup's centre at a change of holder (m).
+    cup_jump_m: float = math.nan
+    # Side of the stem ("start" / "pocket") of the base at entering and leaving transfer A.
+    side_a_enter: str = ""
+    side_a_leave: str = ""
+
+
+# ----------------------------------------------------------------------------- traces, metrics
+def cup_positions(problem: HandoverProblem, path: np.ndarray,
+                  holders: Sequence[str]) -> np.ndarray:
+    """(M, 3) the cup's world position along a path whose waypoint k is held by holders[k]."""
+    return np.array([problem.cup_pose(q, h).translation() for q, h in zip(
+        np.atleast_2d(path), holders, strict=True)])
+
+
+def plan_cup_trace(problem: HandoverProblem, plan: SequencePlan) -> np.ndarray:
+    """(M, 3) the cup's world position along a successful plan's waypoints."""
+    holders = holders_along(plan.constraint_sequence)
+    return cup_positions(problem, plan.path, [holders[i] for i in plan.segment_of_waypoint])
+
+
+def demonstration_holders(demo: Demonstration) -> list[str]:
+    """The cup's holder at every tick of a demonstration, from its annotations."""
+    runs = demo.constraint_runs()
+    holders = holders_along([r[0] for r in runs])
+    out: list[str] = []
+    for (_, first, end), h in zip(runs, holders, strict=True):
+        out += [h] * (end - first)
+    return out
+
+
+def demonstration_cup_trace(problem: HandoverProblem, demo: Demonstration) -> np.ndarray:
+    """(N, 3) the cup's world position along a demonstration (holder from its annotations)."""
+    return cup_positions(problem, demo.configurations, demonstration_holders(demo))
+
+
+def handover_a2f(plan: SequencePlan, problem: HandoverProblem, *, step: float = A2F_STEP) -> float:
+    """Share of the trajectory interpolated every ``step`` within tolerance of its segment's
+    constraint (with the segment's holder)."""
+    points, constraints = [], []
+    for seg in plan.segments:
+        c = problem.constraint_for_segment(plan.constraint_sequence, seg.index)
+        dense, _ = metrics.densify(seg.path, step)
+        points.append(dense)
+        constraints += [c] * len(dense)
+    return metrics.a2f(np.vstack(points), constraints)
+
+
+def handover_points(plan: SequencePlan, problem: HandoverProblem) -> list[int]:
+    """Indices of the transitions at which the cup changes holder."""
+    holders = holders_along(plan.constraint_sequence)
+    return [i for i in range(len(plan.intersection_points)) if holders[i] != holders[i + 1]]
+
+
+def side_of_stem(q: np.ndarray) -> str:
+    """"start" or "pocket": the side of the T-wall's stem the base is on at q."""
+    x = float(q[COORDINATE_GROUPS[BASE][0]])
+    return "start" if x < STEM_X_M else "pocket"
+
+
+def score_plan(plan: SequencePlan, problem: HandoverProblem,
+               reference: np.ndarray | None) -> dict:
+    """The metric values of one plan; NaN (or "") where not defined."""
+    values = dict(success=bool(plan.success), planning_time_s=plan.planning_time_s,
+                  failure_reason=plan.failure_reason)
+    sequence = [tuple(s) for s in plan.constraint_sequence]
+    entering = [k for k in range(len(sequence) - 1)
+                if 2 not in sequence[k] and 2 in sequence[k + 1]]
+    leaving = [k for k in range(len(sequence) - 1)
+               if 2 in sequence[k] and 2 not in sequence[k + 1]]
+    points = plan.intersection_points
+    if entering and entering[0] < len(points):
+        values["side_a_enter"] = side_of_stem(points[entering[0]].q)
+    if leaving and leaving[0] < len(points):
+        values["side_a_leave"] = side_of_stem(points[leaving[0]].q)
+    if len(points) == len(sequence) - 1:
+        switches = handover_points(plan, problem)
+        holders = holders_along(sequence)
+        if switches:
+            values["handover_violation"] = max(float(points[i].violation) for i in switches)
+            values["cup_jump_m"] = max(float(np.linalg.norm(
+                problem.cup_pose(points[i].q, holders[i]).translation()
+                - problem.cup_pose(points[i].q, holders[i + 1]).translation()))
+                for i in switches)
+    if not plan.success:
+        return values
+    trace = plan_cup_trace(problem, plan)
+    values["path_length"] = metrics.path_length(plan.path)
+    values["path_length_base_m"] = metrics.path_length(plan.path[:, list(COORDINATE_GROUPS[BASE])])
+    values["path_length_cup_m"] = metrics.path_length(trace)
+    if reference is not None:
+        values["a2s"] = metrics.a2s(trace, reference, columns=None)
+    values["a2f"] = handover_a2f(plan, problem)
+    return values
+
+
+# ----------------------------------------------------------------------------- models, goal
+def fit_handover_model(demos: Sequence[Demonstration], problem: HandoverProblem,
+                       options: KeyframeModelOptions | None = None) -> KeyframeModel:
+    """The keyframe model of one participant's demonstrations (the 16 coordinates as
+    features: KDE bandwidth 0.15 rad per joint and 0.15 m for the base)."""
+    return fit_keyframe_model(demos, feature_map=problem, options=options)
+
+
+def handover_goal(problem: HandoverProblem, demos: Sequence[Demonstration],
+                  model: KeyframeModel) -> np.ndarray:
+    """The demonstrated final configuration, valid on the model's last set."""
+    finals = np.array([d.configurations[-1] for d in demos])
+    return problem.goal_from_demonstrations(finals, model.constraint_sequence)
+
+
+def find_handover_reference(demos_by_participant: dict[str, list[Demonstration]],
+                            problem: HandoverProblem) -> np.ndarray:
+    """The A2S reference: the cup's world position trace of the first demonstration."""
+    first = next(iter(demos_by_participant.values()))[0]
+    return demonstration_cup_trace(problem, first)
+
+
+# ----------------------------------------------------------------------------- the task
+@dataclasses.dataclass
+class HandoverTask(IpdRelaxationTask):
+    """The hand-over trials for the batch engine (:meth:`setup` once per worker process)."""
+
+    # The hand-over problem.
+    problem: HandoverProblemConfig = dataclasses.field(default_factory=HandoverProblemConfig)
+    # The keyframe model's options.
+    keyframes: KeyframeModelOptions = dataclasses.field(default_factory=KeyframeModelOptions)
+
+    domain = DOMAIN_NAME
+    row_type = HandoverTrialRow
+
+    def problem_options(self) -> dict:
+        return {"problem": self.problem, "keyframes": self.keyframes}
+
+    def fingerprint_extra(self) -> dict:
+        return {"reference": "cup trace of the first demonstration"}
+
+    def setup(self) -> dict:
+        problem = HandoverProblem(self.problem)
+        models = {p: fit_handover_model(d, problem, self.keyframes)
+                  for p, d in self.demos_by_participant.items()}
+        goals = {p: handover_goal(problem, self.demos_by_participant[p], models[p])
+                 for p in models}
+        reference = find_handover_reference(self.demos_by_participant, problem)
+        return {"problem": problem, "models": models, "goals": goals, "reference": reference}
+
+    def plan_trial(self, state, key, *, seed, rng, options) -> HandoverTrialRow:
+        problem = state["problem"]
+        plan = plan_ipd_relaxation(problem, state["models"][key.participant],
+                                   state["goals"][key.participant], options=options, rng=rng)
+        return HandoverTrialRow.for_key(key, seed,
+                                        **score_plan(plan, problem, state["reference"]))
+
+
+def build_task(config: HandoverEvaluationConfig,
+               demos_by_participant: dict[str, list[Demonstration]]
+               ) -> tuple[HandoverTask, list[TrialKey]]:
+    """The batch task and its trial keys for a config and its demonstrations."""
+    task = HandoverTask(dict(demos_by_participant), config.sequencing_options(),
+                        base_seed=config.seed, problem=config.problem,
+                        keyframes=config.keyframes)
+    keys = trial_keys(DOMAIN_NAME, list(demos_by_participant), samplings=config.samplings,
+                      ip_methods=config.ip_methods, trials=config.trials)
+    return task, keys
+
+
+# ----------------------------------------------------------------------------- demonstrations
+def synthetic_participants(config: EvaluationConfig, *,
+                           setup: HandoverDemonstrationSetup | None = None
+                           ) -> dict[str, list[Demonstration]]:
+    """Built-in synthetic teleoperators, one seeded generator per participant."""
+    found = {}
+    seed = config.synthetic_base_seed()
+    setup = setup or HandoverDemonstrationSetup()
+    for k in range(config.synthetic_participants):
+        name = f"synthetic_{k + 1}"
+        rng = np.random.default_rng(np.random.SeedSequence([seed, _SYNTHETIC_STREAM, k]))
+        found[name] = generate_handover_demonstrations(
+            config.synthetic_demos_per_participant, rng=rng, participant=name, setup=setup,
+            options=HandoverDemonstratorOptions(noise_level=config.synthetic_noise_level))
+    return found
+
+
+def load_handover_participants(config: EvaluationConfig, *,
+                               setup: HandoverDemonstrationSetup | None = None
+                               ) -> dict[str, list[Demonstration]]:
+    """Demonstrations per participant from ``config.demos`` (our JSON format; the synthetic
+    teleoperators when empty), checked against the domain's rules."""
+    from ipd_drake.domains.handover.entry import demonstration_rules
+
+    if config.demos:
+        found = load_participants(config.demos, domain=DOMAIN_NAME, published_format=None)
+    else:
+        found = synthetic_participants(config, setup=setup)
+    selected = select_participants(found, config.participants,
+                                   source=config.demos or "synthetic demonstrations")
+    rules = demonstration_rules()
+    for demos in selected.values():
+        check_demonstrations(demos, rules)
+    return selected
+
+
+# ----------------------------------------------------------------------------- one run
+@dataclasses.dataclass
+class HandoverDemoRun:
+    """One IPD-Relaxation run of the hand-over (what ``ipd-drake demo handover`` shows)."""
+
+    participant: str
+    demos: list[Demonstration]
+    problem: HandoverProblem
+    model: KeyframeModel
+    goal: np.ndarray
+    plan: SequencePlan
+    # The row's metric values (see :func:`score_plan`).
+    scores: dict
+
+
+def run_handover_demo(config: HandoverEvaluationConfig, *, method: str = "OO",
+                      sampling: str = "biased", seed: int = 0,
+                      problem: HandoverProblem | None = None) -> HandoverDemoRun:
+    """Fits the first participant's model and plans one run (the demo command and notebook).
+
+    Args:
+        config: demonstrations (``demos``, ``participants``; synthetic ones when empty),
+            keyframe, problem, planner and smoothing options.
+        method, sampling: the condition.
+        seed: the run's seed.
+        problem: a problem built from ``config.problem`` to reuse (built when None).
+    """
+    problem = problem or HandoverProblem(config.problem)
+    by_participant = load_handover_participants(
+        config, setup=HandoverDemonstrationSetup(problem))
+    participant, demos = next(iter(by_participant.items()))
+    model = fit_handover_model(demos, problem, config.keyframes)
+    goal = handover_goal(problem, demos, model)
+    options = dataclasses.replace(config.sequencing_options(), method=method, sampling=sampling)
+    options.validate()
+    plan = plan_ipd_relaxation(problem, model, goal, options=options,
+                               rng=np.random.default_rng(seed))
+    scores = score_plan(plan, problem, find_handover_reference(by_participant, problem))
+    return HandoverDemoRun(participant, demos, problem, model, goal, plan, scores)
+
+
+def _failed_part(reason: str) -> str:
+    """"intersection", "segment k" or "other" from a failure reason."""
+    if not reason:
+        return ""
+    if reason.startswith("intersection"):
+        return "intersection"
+    if reason.startswith("segment"):
+        return " ".join(reason.split()[:2])
+    return "other"
+
+
+def handover_report_section(trials) -> list[str]:
+    """The report's hand-over section: the trap (where the base was at transfer A, what failed)
+    and the hand-overs (on the sets, cup jumps), per condition (Markdown lines)."""
+    import pandas as pd
+
+    rows = []
+    order = {"biased": 0, "uniform": 1, "KF": 0, "CO": 1, "OO": 2}
+    groups = trials.groupby(["sampling", "ip_method"], sort=False)
+    for (sampling, method), g in sorted(groups, key=lambda kv: (order.get(kv[0][0], 9),
+                                                                 order.get(kv[0][1], 9))):
+        n = len(g)
+        enter = g["side_a_enter"].fillna("").astype(str)
+        leave = g["side_a_leave"].fillna("").astype(str)
+        reached = enter != ""
+        both = (enter == "start") & (leave == "start")
+        ok = g[g["success"].astype(bool)]
+        on_sets = (ok["handover_violation"].astype(float) <= 1.0).mean() if len(ok) else math.nan
+        jump = ok["cup_jump_m"].astype(float).median() if len(ok) else math.nan
+        parts = g["failure_reason"].fillna("").astype(str).map(_failed_part)
+        failed = ", ".join(f"{k}: {v}" for k, v in parts[parts != ""].value_counts().items())
+        rows.append({
+            "sampling": sampling, "IP method": method, "trials": str(n),
+            "transfer A entered on the start side %": (
+                f"{100 * (enter[reached] == 'start').mean():.0f}" if reached.any() else "-"),
+            "both transfer A points on the start side %": (
+                f"{100 * both[reached].mean():.0f}" if reached.any() else "-"),
+            "failures by part": failed or "-",
+            "successful with the hand-overs on the sets %": (
+                "-" if math.isnan(on_sets) else f"{100 * on_sets:.0f}"),
+            "median cup jump at a hand-over cm": "-" if math.isnan(jump) else f"{100 * jump:.1f}",
+        })
+    return ["## The trap and the hand-overs", "",
+            "Transfer A's region straddles the T-wall's stem: only a base on the start side "
+            "(x < -0.40 m) is connected to the start and to region B, so both of its "
+            "intersection points must be there. A hand-over is on the sets when its point is "
+            "within tolerance of both neighbouring sets (the cup really set down on / taken "
+            "from the stand); the cup jump is how far the cup's centre moves when its holder "
+            "changes.", "", metrics.to_markdown(pd.DataFrame(rows)), ""]
+
+
+#: What the paper states of its Table IV (its values are not in the paper text).
+REPORT_SPEC = ReportSpec(
+    length_units="joint space (rad for the arms, m for the base)",
+    stated_outcomes={**{(s, "OO"): ">= 30 %" for s in ("biased", "uniform")},
+                     **{(s, "KF"): "< 2 %" for s in ("biased", "uniform")},
+                     **{(s, "CO"): "< 2 % (0 of 1030 trials)" for s in ("biased", "uniform")}},
+    extra_section=handover_report_section)

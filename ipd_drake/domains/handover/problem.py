@@ -1,0 +1,361 @@
+"""The hand-over (paper Domain IV) as an SMPP problem: who holds the cup, who moves, per segment.
+
+The planning state is the 16 coordinates of :mod:`ipd_drake.domains.handover.scene` (arm 1,
+the base, arm 2). Constraints depend on the **phase of the task**, not on the set alone, so this
+problem implements :class:`~ipd_drake.sequencing.problem.SmppProblem` itself:
+
+* **Who holds the cup** is a function of the sequence prefix (:func:`holders_along`): arm 1
+  from the start until a set containing 2 (transfer A) is left, then the tray until a set
+  containing 3 (transfer B) is left, then arm 2. For the demonstrated sequence
+  ``(1) -> (1,2) -> (1) -> (1,3) -> (1)`` the holders are arm 1, arm 1, tray, tray, arm 2.
+* **Who moves** in a segment (:func:`moving_groups`), by holder and set:
+
+  ========  ==================  ==============================  ==========================
+  holder    set                 moving                          why
+  ========  ==================  ==============================  ==========================
+  arm 1     any                 arm 1, base                     the carry to region A and
+                                                                the set-down; arm 2 waits
+  tray      without 3           arm 1, base, arm 2              arm 1 retracts from the cup
+                                                                (its wrist hangs 25 mm from
+                                                                it), the base carries the
+                                                                cup around the wall, arm 2
+                                                                comes down to it
+  tray      with 3              base, arm 2                     the grasp; arm 1 waits
+  arm 2     any                 arm 2                           the lift to table 2; the
+                                                                base and arm 1 wait
+  ========  ==================  ==============================  ==========================
+
+  The planner samples, steers and projects only the moving coordinates: samples get the fixed
+  coordinates of the segment's start from the sequencer, and the projection is over a
+  :class:`~ipd_drake.manifolds.constraints.MovingCoordinatesConstraint` (fixed columns of the
+  Jacobian zeroed, so they stay bitwise unchanged).
+* **Scenes.** Each holder has its scene variant (the cup welded to it), with its own
+  ``SceneGraphCollisionChecker`` (robot: the three robots and the cup) and
+  :class:`~ipd_drake.omega.robot.RobotOmegaOptimizer`; a segment is planned and checked in its
+  holder's variant. A **transition point** ends one segment and starts the next, so it must be
+  valid for both holders: at a hand-over (arm 1 -> tray, tray -> arm 2) its program and checks
+  run in the transfer variant that holds both copies of the cup
+  (:func:`~ipd_drake.domains.handover.scene.scene_text`), its constraint is the union of the
+  two sets with "upright" on both holders, and the sequencer checks it in both segments'
+  scenes. The program moves the coordinates that move in the segment the point ends (the others
+  are the previous point's), over the residuals of both sets, with minimum-distance collision
+  avoidance and the keyframe term (the program of :mod:`ipd_drake.omega.robot`).
+* **Metric.** Joint-space L2 over the coordinates with the base's metres weighted by
+  ``base_metric_weight`` (10 by default: 1 cm of the base counts as 0.1 rad of a joint; the
+  fixed coordinates are equal within a segment, so it is the weighted L2 over the moving
+  ones). With plain L2 (rad and m mixed, Drake's default distance) the arms' 6 rad ranges
+  dominate the nearest-neighbour search and the trees explore the base's plane, where the
+  narrow passage around the wall is, hardly at all: segment 2 (16 moving coordinates) with
+  uniform sampling needed 1100-5400 CBiRRT2 iterations over 6 seeds at weight 1, 1100-4500 at
+  2, 180-440 at 10 and 170-470 at 20 (``scripts/bench_handover.py`` times the whole trial).
+  Path lengths in the trial rows are unweighted (rad and m).
+"""
+
+import dataclasses
+import logging
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ipd_drake.domains.handover.constraints import (
+    DOMAIN_NAME,
+    HandoverConstraints,
+    HandoverConstraintsConfig,
+)
+from ipd_drake.domains.handover.scene import (
+    ARM_1,
+    ARM_2,
+    BASE,
+    JOINTS,
+    NQ,
+    ROUTE,
+    TRAY,
+    checker_model_instances,
+    group_mask,
+    scene_text,
+    variant_holders,
+)
+from ipd_drake.manifolds.constraints import (
+    ManifoldConstraint,
+    MovingCoordinatesConstraint,
+    ProjectionOptions,
+    project,
+)
+from ipd_drake.omega.points import IntersectionMethod, IntersectionPoint, OmegaOptions
+from ipd_drake.omega.robot import RobotOmegaOptimizer
+from ipd_drake.planning.segment import SegmentCallables
+from ipd_drake.robots.kinematics import FrameKinematics
+from ipd_drake.robots.primitives import make_primitives
+from ipd_drake.robots.sawyer import EDGE_STEP_SIZE_RAD
+from ipd_drake.robots.scenes import build_robot_diagram, make_collision_checker
+from ipd_drake.sequencing.problem import ConstraintSet, Segment
+
+_logger = logging.getLogger(__name__)
+
+#: The scene variants a plan of the demonstrated sequence uses: each holder, each hand-over.
+VARIANTS = ((ARM_1,), (TRAY,), (ARM_2,), (ARM_1, TRAY), (TRAY, ARM_2))
+
+__all__ = ["DOMAIN_NAME", "HandoverProblem", "HandoverProblemConfig", "holders_along",
+           "moving_groups"]
+
+
+def holders_along(sequence: Sequence[Sequence[int]]) -> list[str]:
+    """The cup's holder in each segment of ``sequence`` (see the module docstring)."""
+    holder = ARM_1
+    out = []
+    for i, ids in enumerate(sequence):
+        out.append(holder)
+        if i + 1 < len(sequence):
+            nxt = sequence[i + 1]
+            if holder == ARM_1 and 2 in ids and 2 not in nxt:
+                holder = TRAY
+            elif holder == TRAY and 3 in ids and 3 not in nxt:
+                holder = ARM_2
+    return out
+
+
+def moving_groups(holder: str, ids: Sequence[int]) -> tuple[str, ...]:
+    """The robots that move in a segment of set ``ids`` while ``holder`` holds the cup."""
+    if holder == ARM_1:
+        return (ARM_1, BASE)
+    if holder == TRAY:
+        return (BASE, ARM_2) if 3 in ids else (ARM_1, BASE, ARM_2)
+    if holder == ARM_2:
+        return (ARM_2,)
+    raise ValueError(f"unknown cup holder {holder!r}")
+
+
+@dataclasses.dataclass
+class HandoverProblemConfig:
+    """The hand-over problem: constraint definitions, planner primitives, Omega program."""
+
+    # Constraint definitions (strict tolerance by default).
+    constraints: HandoverConstraintsConfig = dataclasses.field(
+        default_factory=HandoverConstraintsConfig)
+    # The planner's extension step (mixed metric: rad and weighted m); sets the projection's
+    # travel limit (2 steps). The segment planner's own step is SequencingOptions.planner.
+    step_size: float = 0.35
+    # Edge collision-check resolution (Drake's L2 over the 16 coordinates, rad and m).
+    edge_step_size: float = EDGE_STEP_SIZE_RAD
+    # Weight of the base's coordinates in the planner's metric (per m; 1 = plain L2; see the
+    # module docstring for why 10).
+    base_metric_weight: float = 10.0
+    # Minimum signed distance (m) in the Omega program. 5 mm: the Sawyer's conservative
+    # capsules keep l0/l2 and l4/l6 only 5-20 mm apart in many natural postures.
+    omega_collision_bound_m: float = 0.005
+    # Segments are planned on bands narrowed by this margin (rad for tilts, m for boxes and
+    # regions), so straight edges between waypoints on a band's boundary stay inside the real
+    # band; intersection points and metrics use the real constraints.
+    planning_margin: float = 0.002
+
+    def validate(self) -> None:
+        """Raises ValueError naming the first invalid field."""
+        self.constraints.validate()
+        for name in ("step_size", "edge_step_size", "base_metric_weight"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not (0 <= self.planning_margin < 0.005):
+            raise ValueError(f"planning_margin must be in [0, 0.005) (the transfer box is "
+                             f"12 mm high), got {self.planning_margin!r}")
+        if self.omega_collision_bound_m is not None and not math.isfinite(
+                self.omega_collision_bound_m):
+            raise ValueError("omega_collision_bound_m must be finite")
+
+
+class HandoverVariant:
+    """One scene variant (the cup on one holder, or on the two of a hand-over): its checker,
+    kinematics, constraints and Omega program."""
+
+    def __init__(self, holders, config: HandoverProblemConfig):
+        self.holders = variant_holders(holders)
+        self.scene_text = scene_text(self.holders)
+        robot = build_robot_diagram(scene_text=self.scene_text)
+        self.checker = make_collision_checker(
+            robot, model_instance_names=checker_model_instances(self.holders),
+            edge_step_size=config.edge_step_size)
+        self.plant = self.checker.plant()
+        self.kinematics = FrameKinematics(self.plant, JOINTS)
+        self.constraints = HandoverConstraints(self.kinematics, config.constraints)
+        narrowed = config.constraints.narrowed(config.planning_margin)
+        self.planning_constraints = HandoverConstraints(self.kinematics, narrowed)
+        holders_now = self.holders
+        self.omega = RobotOmegaOptimizer(
+            kinematics=self.kinematics, scene_text=self.scene_text, checker=self.checker,
+            constraint_for_set=lambda ids: self.constraints.constraint(ids, holders_now),
+            collision_bound_m=config.omega_collision_bound_m)
+
+    def cup_pose(self, q: np.ndarray, *, instance: str = "cup"):
+        """The world pose X_WC of the variant's cup ``instance`` at q (16,)."""
+        return self.kinematics.frame_pose(f"{instance}::cup", q)
+
+
+def _weighted_metric(weights: np.ndarray):
+    w = np.asarray(weights, dtype=float)
+
+    def distance_fn(q: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        diff = (Q - q) * w
+        return np.sqrt(np.einsum("ij,ij->i", diff, diff))
+
+    def steer_fn(q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:
+        diff = q_to - q_from
+        d = math.sqrt(float(((diff * w) ** 2).sum()))
+        if d <= step:
+            return q_to
+        return q_from + (step / d) * diff
+
+    return distance_fn, steer_fn
+
+
+class HandoverProblem:
+    """The hand-over's SMPP (:class:`~ipd_drake.sequencing.problem.SmppProblem`), see module.
+
+    Attributes:
+        config: the problem's configuration.
+        start: (16,) the start configuration (:data:`~ipd_drake.domains.handover.scene.ROUTE`).
+        lower, upper: (16,) position limits.
+    """
+
+    nq = NQ
+
+    def __init__(self, config: HandoverProblemConfig | None = None):
+        self.config = config or HandoverProblemConfig()
+        self.config.validate()
+        self._variants: dict[tuple[str, ...], HandoverVariant] = {}
+        for holders in VARIANTS:  # built up front: planning times then hold planning only
+            self.variant(holders)
+        first = self.variant((ARM_1,))
+        self.lower = np.array(first.kinematics.lower, dtype=float)
+        self.upper = np.array(first.kinematics.upper, dtype=float)
+        self.start = np.array(ROUTE["start"], dtype=float)
+        weights = np.ones(NQ)
+        weights[group_mask(BASE)] = self.config.base_metric_weight
+        self.metric_weights = weights
+        self._distance_fn, self._steer_fn = _weighted_metric(weights)
+        self._segments: dict[tuple, Segment] = {}
+
+    # ------------------------------------------------------------------ scene variants
+    def variant(self, holders) -> HandoverVariant:
+        """The scene variant of ``holders`` (built on first use)."""
+        key = variant_holders(holders)
+        if key not in self._variants:
+            self._variants[key] = HandoverVariant(key, self.config)
+        return self._variants[key]
+
+    def holders(self, sequence: Sequence[Sequence[int]]) -> list[str]:
+        return holders_along(sequence)
+
+    def moving(self, sequence: Sequence[Sequence[int]], index: int) -> np.ndarray:
+        """(16,) bool: the coordinates that move in segment ``index``."""
+        holder = self.holders(sequence)[index]
+        return group_mask(*moving_groups(holder, sequence[index]))
+
+    def transition_holders(self, sequence, index: int) -> tuple[str, ...]:
+        """The holder(s) at the point between segments ``index`` and ``index + 1``."""
+        holders = self.holders(sequence)
+        a, b = holders[index], holders[index + 1]
+        return (a,) if a == b else (a, b)
+
+    # ------------------------------------------------------------------ SmppProblem
+    def segment(self, sequence: Sequence[ConstraintSet], index: int) -> Segment:
+        sequence = [tuple(s) for s in sequence]
+        ids = tuple(sequence[index])
+        holder = self.holders(sequence)[index]
+        moving = self.moving(sequence, index)
+        key = (holder, ids, moving.tobytes())
+        if key not in self._segments:
+            v = self.variant((holder,))
+            constraint = v.constraints.constraint(ids, (holder,))
+            planning = v.planning_constraints.constraint(ids, (holder,))
+            restricted = MovingCoordinatesConstraint(planning, moving)
+            primitives = make_primitives(v.checker, v.kinematics, restricted,
+                                         step_size=self.config.step_size)
+            callables = SegmentCallables(
+                sample_fn=primitives.sample_fn, distance_fn=self._distance_fn,
+                steer_fn=self._steer_fn, project_fn=primitives.project_fn,
+                is_valid_fn=primitives.is_valid_fn,
+                is_edge_valid_fn=primitives.is_edge_valid_fn, constraint=restricted,
+                lower=primitives.lower, upper=primitives.upper)
+            self._segments[key] = Segment(index, ids, constraint, planning, callables, moving)
+        return dataclasses.replace(self._segments[key], index=index)
+
+    def transition_point(self, sequence: Sequence[ConstraintSet], index: int,
+                         candidate: np.ndarray, *, previous: np.ndarray,
+                         method: IntersectionMethod | str,
+                         options: OmegaOptions) -> IntersectionPoint:
+        sequence = [tuple(s) for s in sequence]
+        holders = self.transition_holders(sequence, index)
+        ids = tuple(sorted(set(sequence[index]) | set(sequence[index + 1])))
+        v = self.variant(holders)
+        return v.omega.intersection_point(ids, candidate, method=method, options=options,
+                                          constraint=v.constraints.constraint(ids, holders),
+                                          moving=self.moving(sequence, index))
+
+    def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
+        return rng.uniform(self.lower, self.upper)
+
+    # ------------------------------------------------------------------ helpers
+    def constraint_for_segment(self, sequence: Sequence[ConstraintSet],
+                               index: int) -> ManifoldConstraint:
+        """Segment ``index``'s constraint (its holder's), e.g. for A2F and inspection."""
+        sequence = [tuple(s) for s in sequence]
+        holder = self.holders(sequence)[index]
+        return self.variant((holder,)).constraints.constraint(sequence[index], (holder,))
+
+    def is_valid(self, q: np.ndarray, holders) -> bool:
+        """Inside the limits and collision-free with the cup on ``holders``."""
+        return self.variant(holders).omega.is_valid(q)
+
+    def cup_pose(self, q: np.ndarray, holder: str):
+        """X_WC of the cup held by ``holder`` at q."""
+        return self.variant((holder,)).cup_pose(q)
+
+    # ------------------------------------------------------------------ feature map
+    def to_features(self, Q: np.ndarray) -> np.ndarray:
+        """Keyframe features are the coordinates themselves (rad and m; KDE bandwidth in
+        those units: 0.15 rad per joint, 0.15 m for the base)."""
+        return np.asarray(Q, dtype=float)
+
+    def from_features(self, F: np.ndarray) -> np.ndarray:
+        return np.clip(np.asarray(F, dtype=float), self.lower, self.upper)
+
+    # ------------------------------------------------------------------ goal
+    def goal_from_demonstrations(self, final_configurations: np.ndarray,
+                                 sequence: Sequence[ConstraintSet]) -> np.ndarray:
+        """The demonstrated final configuration, made valid on the last set.
+
+        Candidates are the mean final configuration, then each final configuration; each is
+        projected onto the last set over the coordinates that move in the last segment
+        (:class:`~ipd_drake.manifolds.constraints.MovingCoordinatesConstraint`) and, when not
+        collision-free with the last holder, refined by the Omega program. The first valid one
+        is the goal. The sequencer replaces its fixed coordinates by the last intersection
+        point's, so only its moving part (arm 2 for the demonstrated sequence) matters.
+        """
+        finals = np.atleast_2d(np.asarray(final_configurations, dtype=float))
+        if finals.shape[1] != NQ or not np.isfinite(finals).all():
+            raise ValueError(f"final configurations must be finite (N, {NQ}); got shape "
+                             f"{finals.shape}")
+        sequence = [tuple(s) for s in sequence]
+        last = len(sequence) - 1
+        holder = self.holders(sequence)[last]
+        moving = self.moving(sequence, last)
+        v = self.variant((holder,))
+        constraint = v.constraints.constraint(sequence[last], (holder,))
+        restricted = MovingCoordinatesConstraint(constraint, moving)
+        options = ProjectionOptions(max_iterations=100)
+        for candidate in [finals.mean(axis=0), *finals]:
+            q = np.clip(candidate, self.lower, self.upper)
+            result = project(q, restricted, options=options, lower=self.lower, upper=self.upper)
+            if result.success and v.omega.is_valid(result.q):
+                return result.q
+            if constraint.codim:
+                point = v.omega.intersection_point(sequence[last], q, method="OO",
+                                                   options=OmegaOptions(), constraint=constraint,
+                                                   moving=moving)
+                if point.success:
+                    _logger.info("goal: the demonstrated final configuration is not valid; "
+                                 "using the nearest valid point on the last set")
+                    return point.q
+        raise ValueError(f"none of the demonstrations' final configurations can be made valid "
+                         f"on the last constraint set {sequence[last]}")
