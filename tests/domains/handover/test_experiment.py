@@ -1,0 +1,165 @@
+"""The hand-over end to end: a seeded OO trial, the cup along the trajectory, the commands."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+import ipd_drake.domains.handover.experiment as mut
+from ipd_drake.domains.handover.problem import holders_along
+from ipd_drake.domains.handover.scene import CUP_ON_TRAY_Z_M, HOLDER_FRAMES, X_HOLDER_CUP
+from ipd_drake.evaluation.trials import TrialKey
+from ipd_drake.lfd.demonstrations import save_demonstration
+from ipd_drake.sequencing.ipd_relaxation import plan_ipd_relaxation
+
+
+@pytest.fixture(scope="module")
+def model_and_goal(problem, demos):
+    model = mut.fit_handover_model(demos, problem)
+    return model, mut.handover_goal(problem, demos, model)
+
+
+@pytest.fixture(scope="module")
+def oo_plan(problem, model_and_goal):
+    model, goal = model_and_goal
+    options = dataclasses.replace(mut.HandoverEvaluationConfig().sequencing_options(),
+                                  method="OO", sampling="biased")
+    return plan_ipd_relaxation(problem, model, goal, options=options,
+                               rng=np.random.default_rng(0))
+
+
+def test_seeded_oo_trial_succeeds_on_the_manifolds(problem, model_and_goal, oo_plan, demos):
+    model, goal = model_and_goal
+    plan = oo_plan
+    assert model.constraint_sequence == [(1,), (1, 2), (1,), (1, 3), (1,)]
+    assert plan.success, plan.failure_reason
+    assert np.array_equal(plan.path[0], problem.start)
+    # The goal's moving coordinates (arm 2) are reached exactly; the rest is the last point's.
+    last = problem.moving(plan.constraint_sequence, len(plan.segments) - 1)
+    assert np.array_equal(plan.path[-1][last], goal[last])
+    assert np.array_equal(plan.path[-1][~last], plan.intersection_points[-1].q[~last])
+    holders = holders_along(plan.constraint_sequence)
+    for q, k in zip(plan.path, plan.segment_of_waypoint):
+        assert problem.segment(plan.constraint_sequence, k).callables.is_valid_fn(q)
+        assert problem.is_valid(q, (holders[k],))
+    # Each segment moved only its robots.
+    for seg in plan.segments:
+        fixed = ~problem.moving(plan.constraint_sequence, seg.index)
+        assert np.array_equal(seg.path[:, fixed], np.repeat(seg.path[:1, fixed], len(seg.path), 0))
+    scores = mut.score_plan(plan, problem, mut.find_handover_reference({"p": demos}, problem))
+    assert scores["a2f"] >= 0.99
+    assert scores["side_a_enter"] == scores["side_a_leave"] == "start"
+    assert scores["handover_violation"] <= 1.0
+    assert scores["path_length"] > scores["path_length_base_m"] > 2.0
+    assert math.isfinite(scores["a2s"])
+
+
+def test_the_cup_never_leaves_its_holder_between_transfers(problem, oo_plan):
+    """Along the densified trajectory the cup is where its holder holds it, upright, and moves
+    continuously; it changes holder only at the two hand-over points, by less than the transfer
+    box's diagonal."""
+    plan = oo_plan
+    holders = holders_along(plan.constraint_sequence)
+    c = problem.config.constraints
+    box_diagonal = float(np.linalg.norm(np.array(c.spot_box_upper_m) - c.spot_box_lower_m))
+    kin = problem.variant(("tray",)).kinematics
+    previous = None
+    for seg in plan.segments:
+        holder = holders[seg.index]
+        dense, _ = mut.metrics.densify(seg.path, 0.01)
+        for q in dense:
+            X_WC = problem.cup_pose(q, holder)
+            X_WH = kin.frame_pose(HOLDER_FRAMES[holder], q)
+            assert X_WH.multiply(X_HOLDER_CUP[holder]).IsNearlyEqualTo(X_WC, 1e-9)
+            axis = X_WC.rotation().matrix()[:, 2]
+            assert math.acos(min(1.0, axis[2])) <= c.tilt_bound_rad + 1e-3  # upright
+            if holder == "tray":
+                spot = kin.frame_pose("mobile_base::cup_spot", q).translation()
+                np.testing.assert_allclose(X_WC.translation(), spot + [0, 0, CUP_ON_TRAY_Z_M])
+            p = X_WC.translation()
+            if previous is not None:
+                step = np.linalg.norm(p - previous[0])
+                if previous[1] == holder:
+                    assert step < 0.05, (seg.index, step)  # continuous within a segment
+                else:
+                    assert step <= box_diagonal + 1e-3  # a hand-over: within the box
+            previous = (p, holder)
+
+
+def test_trial_rows_are_typed_and_reproducible(problem, model_and_goal, oo_plan, demos):
+    model, goal = model_and_goal
+    options = dataclasses.replace(mut.HandoverEvaluationConfig().sequencing_options(),
+                                  method="OO", sampling="biased")
+    again = plan_ipd_relaxation(problem, model, goal, options=options,
+                                rng=np.random.default_rng(0))
+    assert np.array_equal(again.path, oo_plan.path)  # same seed, same plan, bitwise
+    key = TrialKey("handover", "synthetic_1", "biased", "OO", "no", 0)
+    row = mut.HandoverTrialRow.for_key(key, 5, **mut.score_plan(again, problem, None))
+    record = row.to_record()
+    assert list(record) == list(mut.HandoverTrialRow.columns())
+    assert record["success"] is True and record["side_a_enter"] == "start"
+    assert math.isnan(record["a2s"])  # no reference given
+
+
+def test_kf_points_leave_the_cup_in_mid_air(problem, model_and_goal):
+    model, goal = model_and_goal
+    options = dataclasses.replace(mut.HandoverEvaluationConfig().sequencing_options(),
+                                  method="KF", sampling="biased")
+    options.planner.max_time_s = 5.0
+    plan = plan_ipd_relaxation(problem, model, goal, options=options,
+                               rng=np.random.default_rng(1))
+    scores = mut.score_plan(plan, problem, None)
+    # The raw keyframe samples are centimetres off the transfer sets: a plan through them sets
+    # the cup down above the stand and takes it from mid-air.
+    assert scores["handover_violation"] > 1.0 and scores["cup_jump_m"] > 0.05
+
+
+def test_report_section_counts_the_trap():
+    import pandas as pd
+
+    trials = pd.DataFrame([
+        dict(sampling="biased", ip_method="CO", success=False, side_a_enter="pocket",
+             side_a_leave="pocket", handover_violation=0.001, cup_jump_m=0.03,
+             failure_reason="segment 0 (1,): timeout"),
+        dict(sampling="biased", ip_method="CO", success=True, side_a_enter="start",
+             side_a_leave="start", handover_violation=0.001, cup_jump_m=0.02,
+             failure_reason=""),
+    ])
+    lines = mut.handover_report_section(trials)
+    table = "\n".join(lines)
+    assert "| biased | CO | 2 | 50 | 50 | segment 0: 1 | 100 | 2.0 |" in table
+
+
+@pytest.mark.slow
+def test_evaluate_and_inspect_users_own_demonstrations(tmp_path, demos, capsys):
+    from ipd_drake.cli import main
+
+    folder = tmp_path / "demos" / "participant_me"
+    folder.mkdir(parents=True)
+    for k, d in enumerate(demos):
+        save_demonstration(d, folder / f"demo_{k}.json")
+    assert main(["demos", "inspect", "--domain", "handover", str(tmp_path / "demos")]) == 0
+    out = capsys.readouterr().out
+    assert "(1) 100 | (1,2)" in out and "3 demonstration(s)" in out
+    code = main(["evaluate", "handover", "--demos", str(tmp_path / "demos"), "--trials", "1",
+                 "--ip-method", "OO", "--sampling", "biased", "--workers", "0",
+                 "--out", str(tmp_path / "out")])
+    assert code == 0
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert ">= 30 %" in summary and "The trap and the hand-overs" in summary
+    assert "| biased | OO | 1 | 100" in summary
+
+
+def test_bad_demonstrations_are_one_error_line(tmp_path, demos, capsys):
+    from ipd_drake.cli import main
+
+    bad = dataclasses.replace(demos[0], configurations=demos[0].configurations[:, :9],
+                              coordinate_groups={})
+    bad_path = tmp_path / "bad" / "d.json"
+    bad_path.parent.mkdir()
+    save_demonstration(bad, bad_path)
+    code = main(["evaluate", "handover", "--demos", str(bad_path.parent), "--trials", "1",
+                 "--workers", "0", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith("error:") and "16" in err and "d.json" in err
