@@ -84,3 +84,57 @@ def test_demo_pouring_writes_a_replay_that_renders(tmp_path, capsys):
     rgb = image[..., :3]
     red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
     assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"
+
+
+def test_whole_plant_paths_and_animated_objects(meshcat):
+    from pydrake.geometry import Sphere
+    from pydrake.math import RigidTransform
+
+    from ipd_drake.domains.handover.scene import HANDOVER_SCENE_URL, ROUTE
+
+    path = np.linspace(ROUTE["start"], ROUTE["transfer_A_point"], 5)
+    meshcat.SetObject("extra/ball", Sphere(0.05))
+    poses = [RigidTransform([0.0, 0.0, 0.1 * k]) for k in range(5)]
+    duration = mut.publish_joint_path(meshcat, path=path, scene=HANDOVER_SCENE_URL,
+                                      model_instance=None, seconds_per_waypoint=0.5,
+                                      object_poses={"extra/ball": poses})
+    assert duration == pytest.approx(2.0)
+    with pytest.raises(ValueError, match="3 poses for 5 waypoints"):
+        mut.publish_joint_path(meshcat, path=path, scene=HANDOVER_SCENE_URL,
+                               model_instance=None, object_poses={"extra/ball": poses[:3]})
+    with pytest.raises(ValueError, match="the plant has 16 positions"):
+        mut.publish_joint_path(meshcat, path=path[:, :7], scene=HANDOVER_SCENE_URL,
+                               model_instance=None)
+
+
+def test_handover_replay_animates_the_cup_on_its_holders(meshcat):
+    from pydrake.math import RigidTransform
+
+    from ipd_drake.domains.handover.replay import CUP_PATH, show_handover_result
+    from ipd_drake.domains.handover.scene import HANDOVER_SCENE_URL, ROUTE
+
+    path = np.array([ROUTE["start"], ROUTE["transfer_A_end"], ROUTE["goal"]])
+    poses = [RigidTransform([0.6, -1.2, 0.9]), RigidTransform([-0.7, -0.5, 0.82]),
+             RigidTransform([1.5, 1.3, 0.9])]
+    duration = show_handover_result(meshcat, scene=HANDOVER_SCENE_URL, path=path,
+                                    cup_poses=poses, region_a=[-0.8, 0.25, -0.6, -0.45],
+                                    region_b=[0.55, 1.05, 0.4, 0.7],
+                                    intersection_cup_points=np.array([[-0.7, -0.5, 0.82]]))
+    assert duration == pytest.approx(0.06)
+    for name in (CUP_PATH, "constraints/region_A", "constraints/region_B", "trajectory/cup"):
+        assert meshcat.HasPath(name)
+
+
+def test_demo_handover_writes_a_replay_that_renders(tmp_path, capsys):
+    from ipd_drake.cli import main
+
+    assert main(["demo", "handover", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    assert "success: True" in out and "cup held by tray" in out and "A2F" in out
+    html = tmp_path / "out" / "handover_replay.html"
+    assert html.exists() and html.stat().st_size > 100_000
+    image = screenshot(html, tmp_path / "handover.png", tmp_path / "chromium")
+    rgb = image[..., :3]
+    # Both Sawyers' red links: many strongly red pixels means the scene really rendered.
+    red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
+    assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"

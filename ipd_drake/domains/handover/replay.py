@@ -21,6 +21,9 @@ from ipd_drake.viz.meshcat import draw_box_region, draw_points, draw_polyline, p
 
 #: Meshcat path of the replay's cup.
 CUP_PATH = "handover/cup"
+#: The replay's camera and the point it looks at (world, m).
+CAMERA_IN_WORLD = np.array([-1.9, -2.4, 2.5])
+CAMERA_TARGET = np.array([0.2, 0.0, 0.4])
 # Height of the region boxes drawn on the floor (m).
 _REGION_HEIGHT = 0.01
 
@@ -62,6 +65,8 @@ def show_handover_result(meshcat: Meshcat, *, scene: str, path: np.ndarray,
                     rgba=Rgba(1.0, 0.85, 0.0, 1.0))
     meshcat.SetObject(CUP_PATH, Cylinder(CUP_RADIUS, CUP_HEIGHT), Rgba(0.9, 0.9, 0.95, 1.0))
     meshcat.SetTransform(CUP_PATH, cup_poses[0])
+    # From behind arm 1's corner, above: the T-wall, both regions and both arms in view.
+    meshcat.SetCameraPose(camera_in_world=CAMERA_IN_WORLD, target_in_world=CAMERA_TARGET)
     return publish_joint_path(meshcat, path=path, scene=scene, model_instance=None,
                               seconds_per_waypoint=seconds_per_waypoint,
                               object_poses={CUP_PATH: list(cup_poses)})
