@@ -117,9 +117,10 @@ def test_the_rule_checker_sees_violations():
 
 
 @pytest.mark.parametrize("domain, others", [
-    ("pouring", ("planar", "biased_sampling")),
-    ("planar", ("pouring", "biased_sampling")),
-    ("biased_sampling", ("planar", "pouring")),
+    ("pouring", ("planar", "biased_sampling", "handover")),
+    ("planar", ("pouring", "biased_sampling", "handover")),
+    ("biased_sampling", ("planar", "pouring", "handover")),
+    ("handover", ("planar", "pouring", "biased_sampling")),
 ])
 def test_importing_a_domain_loads_no_other_domain(domain, others):
     code = (f"import sys, ipd_drake.domains.{domain}.experiment" if domain != "biased_sampling"

@@ -40,6 +40,12 @@ def test_domain3_pouring_notebook_runs(monkeypatch):
 
 
 @pytest.mark.notebook
+def test_domain4_handover_notebook_runs(monkeypatch):
+    outputs = _run_notebook("domain4_handover.ipynb", monkeypatch)
+    assert "static replay" in outputs and "cup held by tray" in outputs
+
+
+@pytest.mark.notebook
 def test_domain2_planar_notebook_runs(monkeypatch):
     assert "success: True" in _run_notebook("domain2_planar.ipynb", monkeypatch)
 

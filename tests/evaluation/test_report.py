@@ -112,3 +112,21 @@ def test_report_reads_the_store_of_an_unfinished_batch(tmp_path):
     md = (out / "summary.md").read_text()
     assert "6 finished trial(s) of 13 planned" in md
     assert not (tmp_path / "trials.csv").exists()
+
+
+def test_stated_outcomes_and_a_domain_section(tmp_path):
+    rows = _planar_rows()
+    seen = []
+
+    def section(trials):
+        seen.append(len(trials))
+        return ["## A domain's own section", "", f"{int(trials['success'].sum())} successes", ""]
+
+    spec = mut.ReportSpec(stated_outcomes={("biased", "OO"): ">= 30 %"}, extra_section=section)
+    rows.to_csv(tmp_path / "trials.csv", index=False)
+    mut.write_report(tmp_path, specs={"planar": spec})
+    md = (tmp_path / "summary.md").read_text()
+    assert "## Beside the paper's stated outcomes" in md and ">= 30 %" in md
+    assert "## A domain's own section" in md and "5 successes" in md
+    assert seen == [12]
+    assert md.index("stated outcomes") < md.index("own section") < md.index("## Plots")

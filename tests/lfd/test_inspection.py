@@ -134,3 +134,25 @@ def test_published_planar_participant_1(planar):
     for result in results:
         constrained = [s for s in result["segments"] if s["constraints"]]
         assert sum(s["satisfied_share"] * s["ticks"] for s in constrained) > 0
+
+
+def test_a_domain_can_judge_each_run_by_its_place_in_the_sequence(planar):
+    """Inspection asks constraint_for_segment(sequence, index) when a domain has it (the
+    hand-over: who holds the cup depends on the runs before)."""
+    asked = []
+
+    class PhaseDomain:
+        constraint_ids = (1, 2)
+
+        def constraint_for_segment(self, sequence, index):
+            asked.append((tuple(sequence), index))
+            return planar.constraint_for_set(sequence[index]) if index < 2 else \
+                planar.constraint_for_set(())
+
+        def constraint_for_set(self, ids):  # not used when constraint_for_segment exists
+            raise AssertionError("constraint_for_set was asked")
+
+    result = mut.inspect_demonstration(_toy_demo(planar), PhaseDomain())
+    sequence = ((), (1,), (1, 2))
+    assert asked == [(sequence, 0), (sequence, 1), (sequence, 2)]
+    assert result["segments"][2]["satisfied_share"] == 1.0  # judged by the empty set

@@ -6,39 +6,15 @@ reads our own JSON format only (with the optional ``coordinate_groups``).
 
 from __future__ import annotations
 
-import functools
-
 from ipd_drake.domains import DomainEntry
 
 
-@functools.cache
-def _scene() -> tuple:
-    """(diagram, FrameKinematics over the 16 coordinates) of the workcell without the cup,
-    one per process (the diagram keeps the plant alive)."""
-    from ipd_drake.domains.handover.scene import HANDOVER_SCENE_URL, JOINTS
-    from ipd_drake.robots.kinematics import FrameKinematics
-    from ipd_drake.robots.scenes import build_robot_diagram
-
-    robot = build_robot_diagram(scene=HANDOVER_SCENE_URL)
-    return robot, FrameKinematics(robot.plant(), JOINTS)
-
-
-def _kinematics():
-    return _scene()[1]
-
-
 def demonstration_rules():
-    """What a hand-over demonstration must be: 16 coordinates within the position limits
-    (+-0.1), constraint ids 1-3, at least one annotated tick."""
-    from ipd_drake.domains.handover.constraints import CONSTRAINT_IDS, DOMAIN_NAME
-    from ipd_drake.domains.handover.scene import CONFIGURATION_NAMES, NQ
-    from ipd_drake.lfd.validation import DemonstrationRules
+    """What a hand-over demonstration must be (see
+    :func:`~ipd_drake.domains.handover.problem.demonstration_rules`)."""
+    from ipd_drake.domains.handover.problem import demonstration_rules as rules
 
-    kinematics = _kinematics()
-    return DemonstrationRules(domain=DOMAIN_NAME, nq=NQ, configuration_names=CONFIGURATION_NAMES,
-                              constraint_ids=CONSTRAINT_IDS,
-                              lower=tuple(float(v) for v in kinematics.lower),
-                              upper=tuple(float(v) for v in kinematics.upper))
+    return rules()
 
 
 class HandoverInspection:
@@ -51,9 +27,10 @@ class HandoverInspection:
 
     def __init__(self):
         from ipd_drake.domains.handover.constraints import CONSTRAINT_IDS, HandoverConstraints
+        from ipd_drake.domains.handover.problem import bare_kinematics
 
         self.constraint_ids = CONSTRAINT_IDS
-        self.constraints = HandoverConstraints(_kinematics())
+        self.constraints = HandoverConstraints(bare_kinematics())
 
     def constraint_for_segment(self, sequence, index: int):
         from ipd_drake.domains.handover.problem import holders_along
@@ -75,7 +52,7 @@ def _inspect_extras(demo) -> dict:
     runs = demo.constraint_runs()
     for ids, first, _ in runs:
         if 2 in ids:
-            from ipd_drake.domains.handover.experiment import side_of_stem
+            from ipd_drake.domains.handover.scene import side_of_stem
 
             out["base_side_at_transfer_a"] = side_of_stem(demo.configurations[first])
             break

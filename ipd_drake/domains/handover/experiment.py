@@ -41,9 +41,10 @@ from ipd_drake.domains.handover.problem import (
     DOMAIN_NAME,
     HandoverProblem,
     HandoverProblemConfig,
+    demonstration_rules,
     holders_along,
 )
-from ipd_drake.domains.handover.scene import BASE, COORDINATE_GROUPS
+from ipd_drake.domains.handover.scene import BASE, COORDINATE_GROUPS, side_of_stem
 from ipd_drake.domains.handover.synthetic import (
     HandoverDemonstrationSetup,
     HandoverDemonstratorOptions,
@@ -68,9 +69,6 @@ _logger = logging.getLogger(__name__)
 SEGMENT_TIME_LIMIT_S = 30.0
 #: Spacing of the interpolation along which A2F is measured (rad and m).
 A2F_STEP = 0.01
-#: World x of the T-wall stem's centreline (m): the base at transfer A is on the start side
-#: when its x is below it, in the pocket when above.
-STEM_X_M = -0.40
 # Seed offset of the synthetic demonstrators (so their streams differ from the trials').
 _SYNTHETIC_STREAM = 60013
 
@@ -184,12 +182,6 @@ def handover_points(plan: SequencePlan, problem: HandoverProblem) -> list[int]:
     """Indices of the transitions at which the cup changes holder."""
     holders = holders_along(plan.constraint_sequence)
     return [i for i in range(len(plan.intersection_points)) if holders[i] != holders[i + 1]]
-
-
-def side_of_stem(q: np.ndarray) -> str:
-    """"start" or "pocket": the side of the T-wall's stem the base is on at q."""
-    x = float(q[COORDINATE_GROUPS[BASE][0]])
-    return "start" if x < STEM_X_M else "pocket"
 
 
 def score_plan(plan: SequencePlan, problem: HandoverProblem,
@@ -320,8 +312,6 @@ def load_handover_participants(config: EvaluationConfig, *,
                                ) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant from ``config.demos`` (our JSON format; the synthetic
     teleoperators when empty), checked against the domain's rules."""
-    from ipd_drake.domains.handover.entry import demonstration_rules
-
     if config.demos:
         found = load_participants(config.demos, domain=DOMAIN_NAME, published_format=None)
     else:

@@ -52,6 +52,7 @@ problem implements :class:`~ipd_drake.sequencing.problem.SmppProblem` itself:
 """
 
 import dataclasses
+import functools
 import logging
 import math
 from collections.abc import Sequence
@@ -59,6 +60,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ipd_drake.domains.handover.constraints import (
+    CONSTRAINT_IDS,
     DOMAIN_NAME,
     HandoverConstraints,
     HandoverConstraintsConfig,
@@ -67,6 +69,8 @@ from ipd_drake.domains.handover.scene import (
     ARM_1,
     ARM_2,
     BASE,
+    CONFIGURATION_NAMES,
+    HANDOVER_SCENE_URL,
     JOINTS,
     NQ,
     ROUTE,
@@ -96,8 +100,32 @@ _logger = logging.getLogger(__name__)
 #: The scene variants a plan of the demonstrated sequence uses: each holder, each hand-over.
 VARIANTS = ((ARM_1,), (TRAY,), (ARM_2,), (ARM_1, TRAY), (TRAY, ARM_2))
 
-__all__ = ["DOMAIN_NAME", "HandoverProblem", "HandoverProblemConfig", "holders_along",
-           "moving_groups"]
+__all__ = ["DOMAIN_NAME", "HandoverProblem", "HandoverProblemConfig", "bare_kinematics",
+           "demonstration_rules", "holders_along", "moving_groups"]
+
+
+@functools.cache
+def _bare_scene() -> tuple:
+    robot = build_robot_diagram(scene=HANDOVER_SCENE_URL)
+    return robot, FrameKinematics(robot.plant(), JOINTS)
+
+
+def bare_kinematics() -> FrameKinematics:
+    """FrameKinematics over the 16 coordinates of the workcell without the cup, one per process
+    (for checks and inspection, not for planning: share it within one thread only)."""
+    return _bare_scene()[1]
+
+
+def demonstration_rules():
+    """What a hand-over demonstration must be: 16 coordinates within the position limits
+    (+-0.1), constraint ids 1-3, at least one annotated tick."""
+    from ipd_drake.lfd.validation import DemonstrationRules
+
+    kinematics = bare_kinematics()
+    return DemonstrationRules(domain=DOMAIN_NAME, nq=NQ, configuration_names=CONFIGURATION_NAMES,
+                              constraint_ids=CONSTRAINT_IDS,
+                              lower=tuple(float(v) for v in kinematics.lower),
+                              upper=tuple(float(v) for v in kinematics.upper))
 
 
 def holders_along(sequence: Sequence[Sequence[int]]) -> list[str]:

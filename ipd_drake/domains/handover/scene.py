@@ -90,6 +90,16 @@ def group_mask(*groups: str) -> np.ndarray:
     return mask
 
 
+#: World x of the T-wall stem's centreline (m): a base with x below it is on the start side
+#: (connected to the start and to region B), above it in the pocket.
+STEM_X_M = -0.40
+
+
+def side_of_stem(q: np.ndarray) -> str:
+    """"start" or "pocket": the side of the T-wall's stem the base is on at q (16,)."""
+    return "start" if float(q[COORDINATE_GROUPS[BASE][0]]) < STEM_X_M else "pocket"
+
+
 def _frozen(values) -> np.ndarray:
     a = np.array(values, dtype=float)
     a.flags.writeable = False
