@@ -1,6 +1,6 @@
 # The cup hand-over workcell of the paper's Domain IV (two Sawyers, a 2-DOF holonomic mobile
 # base with a tray, two tables, a T-shaped wall). The paper published no scene: this layout was
-# designed and measured for ipd_drake (design study: scratch/handover/DESIGN.md, design.py).
+# designed and measured for ipd_drake (the design decisions: ipd_drake/domains/handover/__init__.py).
 #
 # World frame W: on the floor (z = 0), z up, at the mobile base's joint origin. All numbers in m.
 #   sawyer_1   base frame (top of its pedestal) at (-0.15, -1.10, 0.90), yaw +90 deg: it faces +y

@@ -25,8 +25,9 @@ rad). :data:`COORDINATE_GROUPS` names the three robots' columns (our demonstrati
 it).
 
 The nominal route (:data:`ROUTE`) and the waiting postures come from the design study of this
-workcell (``scratch/handover/DESIGN.md``): configurations built by chained IK, collision-free
-with the cup on the right holder (and on both at the two hand-overs), the cup tilted 0.02 rad.
+workcell (summarised in :mod:`ipd_drake.domains.handover`): configurations built by chained IK,
+collision-free with the cup on the right holder (and on both at the two hand-overs), the cup
+tilted 0.02 rad.
 """
 
 from __future__ import annotations
