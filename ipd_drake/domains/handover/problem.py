@@ -40,6 +40,14 @@ problem implements :class:`~ipd_drake.sequencing.problem.SmppProblem` itself:
   scenes. The program moves the coordinates that move in the segment the point ends (the others
   are the previous point's), over the residuals of both sets, with minimum-distance collision
   avoidance and the keyframe term (the program of :mod:`ipd_drake.omega.robot`).
+* **Omega trust region.** The keyframe term keeps an OO point near its candidate, but when the
+  candidate's neighbourhood is infeasible NLopt's SLSQP occasionally lands on another IK
+  branch of an arm (a flipped wrist, 1.6-4 rad away in one joint), and two points of one
+  transfer set in different branches cannot be joined on its thin manifold (the grasp stays in
+  a 4 cm box): over 40 trials' points the deviation from the candidate was at most 0.4 rad
+  except in three, and exactly those trials' segments failed. An OO point that moved more than
+  ``omega_max_move`` (1 rad or m) is rejected and the next candidate is tried. CO, uninformed
+  by definition, has no such bound.
 * **Metric.** Joint-space L2 over the coordinates with the base's metres weighted by
   ``base_metric_weight`` (10 by default: 1 cm of the base counts as 0.1 rad of a joint; the
   fixed coordinates are equal within a segment, so it is the weighted L2 over the moving
@@ -176,6 +184,10 @@ class HandoverProblemConfig:
     # regions), so straight edges between waypoints on a band's boundary stay inside the real
     # band; intersection points and metrics use the real constraints.
     planning_margin: float = 0.002
+    # An OO point whose moving coordinates moved farther than this from its keyframe candidate
+    # (largest |q_i - q_kf,i|, rad or m) is rejected and the next candidate tried: see the
+    # module docstring ("Omega trust region"). inf disables it.
+    omega_max_move: float = 1.0
 
     def validate(self) -> None:
         """Raises ValueError naming the first invalid field."""
@@ -184,6 +196,8 @@ class HandoverProblemConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be a positive number, got {value!r}")
+        if not self.omega_max_move > 0:
+            raise ValueError(f"omega_max_move must be > 0, got {self.omega_max_move!r}")
         if not (0 <= self.planning_margin < 0.005):
             raise ValueError(f"planning_margin must be in [0, 0.005) (the transfer box is "
                              f"12 mm high), got {self.planning_margin!r}")
@@ -316,9 +330,18 @@ class HandoverProblem:
         holders = self.transition_holders(sequence, index)
         ids = tuple(sorted(set(sequence[index]) | set(sequence[index + 1])))
         v = self.variant(holders)
-        return v.omega.intersection_point(ids, candidate, method=method, options=options,
-                                          constraint=v.constraints.constraint(ids, holders),
-                                          moving=self.moving(sequence, index))
+        moving = self.moving(sequence, index)
+        point = v.omega.intersection_point(ids, candidate, method=method, options=options,
+                                           constraint=v.constraints.constraint(ids, holders),
+                                           moving=moving)
+        if point.success and IntersectionMethod.parse(method) is IntersectionMethod.OO:
+            moved = float(np.abs(point.q - point.candidate)[moving].max())
+            if moved > self.config.omega_max_move:
+                point = dataclasses.replace(
+                    point, success=False,
+                    reason=f"moved {moved:.2f} from the keyframe candidate (more than "
+                           f"omega_max_move = {self.config.omega_max_move:g})")
+        return point
 
     def sample_uniform(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.lower, self.upper)

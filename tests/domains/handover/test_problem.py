@@ -77,6 +77,17 @@ def test_oo_hand_over_points_are_on_both_sets_and_valid_for_both_holders(problem
     assert successes >= 3
 
 
+def test_oo_points_far_from_their_candidate_are_rejected(problem, monkeypatch):
+    candidate = ROUTE["transfer_A_end"] + np.where(problem.moving(SEQUENCE, 1), 0.05, 0.0)
+    kept = problem.transition_point(SEQUENCE, 1, candidate, previous=ROUTE["transfer_A_end"],
+                                    method="OO", options=OmegaOptions())
+    assert kept.success
+    monkeypatch.setattr(problem.config, "omega_max_move", 1e-6)
+    point = problem.transition_point(SEQUENCE, 1, candidate, previous=ROUTE["transfer_A_end"],
+                                     method="OO", options=OmegaOptions())
+    assert not point.success and "from the keyframe candidate" in point.reason
+
+
 def test_co_lands_on_either_side_of_the_stem(problem):
     rng = np.random.default_rng(11)
     sides = []
@@ -114,3 +125,5 @@ def test_bad_config_names_the_field():
         mut.HandoverProblemConfig(base_metric_weight=0.0).validate()
     with pytest.raises(ValueError, match="planning_margin"):
         mut.HandoverProblemConfig(planning_margin=0.01).validate()
+    with pytest.raises(ValueError, match="omega_max_move"):
+        mut.HandoverProblemConfig(omega_max_move=0.0).validate()
