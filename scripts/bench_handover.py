@@ -10,8 +10,10 @@ the machine's load affects both alike):
   smoothing per segment (counted in planning time, as theirs).
 
 All planning work is in the time: intersection points, segments, smoothing, densification. It
-prints success, median and mean planning time per trial for each, the ratio paper / ours, and
-whether our median meets the 5 s target.
+prints success, median and mean planning time per trial (wall clock, as the trial rows record
+it) and the median CPU time of the trial's process (which a loaded machine does not inflate)
+for each, the ratio paper / ours, the load average, and whether our median meets the 5 s
+target.
 
     python scripts/bench_handover.py                       # 5 trials, biased sampling
     python scripts/bench_handover.py --trials 10 --sampling biased uniform
@@ -22,6 +24,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
+import time
 
 import numpy as np
 
@@ -60,23 +64,29 @@ def main() -> int:
                                    problem=paper_problem_config())}
     states = {name: task.setup() for name, task in tasks.items()}
     times: dict[str, list[float]] = {"ours": [], "paper": []}
+    cpu: dict[str, list[float]] = {"ours": [], "paper": []}
     success: dict[str, list[bool]] = {"ours": [], "paper": []}
     for sampling in args.sampling:
         for t in range(trials):
             key = TrialKey("handover", participant, sampling, "OO", "no", t)
             for name, task in tasks.items():  # interleaved: machine load affects both alike
+                c0 = time.process_time()
                 row = task.run_trial(states[name], key)
+                cpu[name].append(time.process_time() - c0)
                 times[name].append(row["planning_time_s"])
                 success[name].append(bool(row["success"]))
                 print(f"  {name:5} {sampling:7} trial {t}: success={row['success']} "
                       f"time={row['planning_time_s']:.2f} s a2f={row['a2f']:.4f}")
-    print(f"{'setting':8} {'trials':>6} {'success %':>9} {'median s':>9} {'mean s':>8}")
+    print(f"{'setting':8} {'trials':>6} {'success %':>9} {'median s':>9} {'mean s':>8} "
+          f"{'median cpu s':>12}")
     for name in ("ours", "paper"):
         t = np.array(times[name])
         print(f"{name:8} {len(t):6d} {100 * np.mean(success[name]):9.1f} "
-              f"{np.median(t):9.2f} {np.mean(t):8.2f}")
+              f"{np.median(t):9.2f} {np.mean(t):8.2f} {np.median(cpu[name]):12.2f}")
     ratio = np.median(times["paper"]) / np.median(times["ours"])
     print(f"median planning time, paper parameters / ours: {ratio:.1f}x")
+    print("load average (1, 5, 15 min) at the end: "
+          + ", ".join(f"{v:.1f}" for v in os.getloadavg()) + f" on {os.cpu_count()} CPUs")
     target = 5.0
     met = np.median(times["ours"]) <= target
     print(f"target: our median <= {target} s per trial: {'met' if met else 'NOT met'}")
