@@ -1,0 +1,78 @@
+"""The hand-over domain's registry entry (see :mod:`ipd_drake.domains`).
+
+No demonstration of Domain IV was ever published, so there is no published format: the domain
+reads our own JSON format only (with the optional ``coordinate_groups``).
+"""
+
+from __future__ import annotations
+
+from ipd_drake.domains import DomainEntry
+
+
+def demonstration_rules():
+    """What a hand-over demonstration must be (see
+    :func:`~ipd_drake.domains.handover.problem.demonstration_rules`)."""
+    from ipd_drake.domains.handover.problem import demonstration_rules as rules
+
+    return rules()
+
+
+class HandoverInspection:
+    """The constraints ``demos inspect`` judges a hand-over demonstration by.
+
+    The upright constraint depends on who holds the cup, which the sequence of sets says
+    (:func:`~ipd_drake.domains.handover.problem.holders_along`): inspection asks for each run's
+    constraint with :meth:`constraint_for_segment`.
+    """
+
+    def __init__(self):
+        from ipd_drake.domains.handover.constraints import CONSTRAINT_IDS, HandoverConstraints
+        from ipd_drake.domains.handover.problem import bare_kinematics
+
+        self.constraint_ids = CONSTRAINT_IDS
+        self.constraints = HandoverConstraints(bare_kinematics())
+
+    def constraint_for_segment(self, sequence, index: int):
+        from ipd_drake.domains.handover.problem import holders_along
+
+        holder = holders_along([tuple(s) for s in sequence])[index]
+        return self.constraints.constraint(sequence[index], (holder,))
+
+    def constraint_for_set(self, ids):
+        """The set's constraint with arm 1 holding the cup (the start of the task)."""
+        from ipd_drake.domains.handover.scene import ARM_1
+
+        return self.constraints.constraint(ids, (ARM_1,))
+
+
+def _inspect_extras(demo) -> dict:
+    """The demonstration's coordinate groups and the base's side of the stem at transfer A."""
+    groups = {k: list(v) for k, v in demo.coordinate_groups.items()}
+    out: dict = {"coordinate_groups": groups}
+    runs = demo.constraint_runs()
+    for ids, first, _ in runs:
+        if 2 in ids:
+            from ipd_drake.domains.handover.scene import side_of_stem
+
+            out["base_side_at_transfer_a"] = side_of_stem(demo.configurations[first])
+            break
+    return out
+
+
+def _register(groups: dict) -> None:
+    from ipd_drake.domains.handover.cli import register
+
+    register(groups)
+
+
+def _report_spec():
+    from ipd_drake.domains.handover.experiment import REPORT_SPEC
+
+    return REPORT_SPEC
+
+
+ENTRY = DomainEntry(name="handover",
+                    title="cup hand-over: two Sawyers and a mobile base (paper Domain IV)",
+                    published_format=None, rules=demonstration_rules,
+                    inspection_domain=HandoverInspection, inspect_extras=_inspect_extras,
+                    register_commands=_register, report_spec=_report_spec)
