@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
-import shutil
-import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -13,31 +11,36 @@ import ipd_drake.viz.meshcat as mut
 from ipd_drake.domains.pouring.scene import POURING_START_Q
 from ipd_drake.robots.sawyer import TABLETOP_SCENE_URL
 
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu",
-                  "--disable-background-networking", "--disable-component-update",
-                  "--disable-sync", "--no-first-run", "--enable-unsafe-swiftshader"]
+def red_pixels(image: np.ndarray) -> int:
+    """Strongly red pixels: the Sawyer's red links (many of them: the scene really rendered)."""
+    rgb = image[..., :3]
+    return int(((rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)).sum())
 
 
-def find_chromium() -> str | None:
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
+def screenshot(html, png, *, timeout_s: float = 60.0) -> np.ndarray:
+    """The exported page as headless Chromium (driven by Selenium) shows it.
 
-
-def screenshot(html, png, user_data_dir, *, budget_ms=20000):
-    chromium = find_chromium()
-    if chromium is None:
-        if os.environ.get("CI"):
-            pytest.fail("Chromium is missing in CI (.ci/run installs Debian's chromium)")
-        pytest.skip("headless Chromium (Debian package 'chromium') is not installed")
-    cmd = [chromium, *CHROMIUM_FLAGS, f"--user-data-dir={user_data_dir}",
-           "--window-size=800,600", f"--virtual-time-budget={budget_ms}",
-           f"--screenshot={png}", html.resolve().as_uri()]
-    subprocess.run(cmd, check=True, capture_output=True, timeout=120)
+    Screenshots are taken every second until the scene has rendered (``red_pixels`` > 200)
+    or ``timeout_s`` has passed: on a loaded machine the page's meshes take from a few to
+    tens of seconds, and Chromium's own ``--screenshot --virtual-time-budget`` either fires
+    before them or hangs.
+    """
     import matplotlib.image
-    return matplotlib.image.imread(str(png))
+    from browser import Browser, require_browser
+
+    require_browser()
+    browser = Browser(800, 600)
+    try:
+        browser.driver.set_page_load_timeout(timeout_s)
+        browser.driver.get(html.resolve().as_uri())
+        t0 = time.monotonic()
+        while True:
+            image = matplotlib.image.imread(str(browser.screenshot(png)))
+            if red_pixels(image) > 200 or time.monotonic() - t0 > timeout_s:
+                return image
+            time.sleep(1.0)
+    finally:
+        browser.quit()
 
 
 @pytest.fixture(scope="module")
@@ -58,11 +61,8 @@ def test_static_replay_renders_in_chromium(meshcat, tmp_path):
     html = mut.export_static_html(meshcat, tmp_path / "replay.html")
     text = html.read_text()
     assert "<html" in text.lower() and "animation" in text.lower()
-    image = screenshot(html, tmp_path / "replay.png", tmp_path / "chromium")
-    rgb = image[..., :3]
-    # The Sawyer's red links: many strongly red pixels means the scene really rendered.
-    red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
-    assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"
+    image = screenshot(html, tmp_path / "replay.png")
+    assert red_pixels(image) > 200, f"only {red_pixels(image)} red pixels: no scene rendered"
 
 
 def test_bad_path_is_rejected(meshcat):
@@ -80,10 +80,8 @@ def test_demo_pouring_writes_a_replay_that_renders(tmp_path, capsys):
     assert "success: True" in out and "A2F" in out
     html = tmp_path / "out" / "pouring_replay.html"
     assert html.exists() and html.stat().st_size > 100_000
-    image = screenshot(html, tmp_path / "pouring.png", tmp_path / "chromium")
-    rgb = image[..., :3]
-    red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
-    assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"
+    image = screenshot(html, tmp_path / "pouring.png")
+    assert red_pixels(image) > 200, f"only {red_pixels(image)} red pixels: no scene rendered"
 
 
 def test_whole_plant_paths_and_animated_objects(meshcat):
@@ -133,8 +131,5 @@ def test_demo_handover_writes_a_replay_that_renders(tmp_path, capsys):
     assert "success: True" in out and "cup held by tray" in out and "A2F" in out
     html = tmp_path / "out" / "handover_replay.html"
     assert html.exists() and html.stat().st_size > 100_000
-    image = screenshot(html, tmp_path / "handover.png", tmp_path / "chromium")
-    rgb = image[..., :3]
-    # Both Sawyers' red links: many strongly red pixels means the scene really rendered.
-    red = (rgb[..., 0] > 0.5) & (rgb[..., 1] < 0.25) & (rgb[..., 2] < 0.25)
-    assert red.sum() > 200, f"only {red.sum()} red pixels: the scene did not render"
+    image = screenshot(html, tmp_path / "handover.png")
+    assert red_pixels(image) > 200, f"only {red_pixels(image)} red pixels: no scene rendered"
