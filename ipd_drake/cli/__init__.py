@@ -26,7 +26,7 @@ from ipd_drake.cli.common import (
     EXIT_INPUT_ERROR,
     add_command,
     add_group,
-    non_negative_int,
+    port_number,
     positive_float,
 )
 from ipd_drake.lfd.demonstrations import DemonstrationFormatError
@@ -197,7 +197,7 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, argparse._SubPars
                       help="the page to write (default: FILE with .html beside it)")
     show.add_argument("--meshcat", action="store_true",
                       help="also serve the replay live on localhost until Ctrl-C")
-    show.add_argument("--port", type=non_negative_int, default=None,
+    show.add_argument("--port", type=port_number, default=None,
                       help="Meshcat's port (default: the first free one from 7000)")
     groups["record"] = add_group(
         top, "record", "record demonstrations in the browser: Meshcat on localhost, keyboard "

@@ -88,6 +88,14 @@ def positive_int_at_most(highest: int) -> Callable[[str], int]:
     return parse
 
 
+def port_number(text: str) -> int:
+    """An argparse type: a TCP port in [0, 65535] (0: any free port)."""
+    value = non_negative_int(text)
+    if value > 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port in [0, 65535], got {text!r}")
+    return value
+
+
 # --------------------------------------------------------------------------- parser building
 def add_group(subparsers: argparse._SubParsersAction, name: str, help: str
               ) -> argparse._SubParsersAction:
@@ -372,7 +380,7 @@ def add_record_arguments(parser: argparse.ArgumentParser, *, default_rate_hz: fl
                         help=f"samples per second while recording ({default_rate_hz:g})")
     parser.add_argument("--takes", type=positive_int, default=1, metavar="N",
                         help="record N takes in a row, each ended by Save or Discard (1)")
-    parser.add_argument("--port", type=non_negative_int, default=None,
+    parser.add_argument("--port", type=port_number, default=None,
                         help="Meshcat's port (default: the first free one from 7000; 0: any "
                              "free port)")
 

@@ -37,8 +37,15 @@ def make_meshcat(port: int | None = None, *, show_stats_plot: bool = True) -> Me
     params.host = "localhost"
     params.show_stats_plot = bool(show_stats_plot)
     if port is not None:
+        if not 0 <= int(port) <= 65535:
+            raise ValueError(f"Meshcat port must be in [0, 65535], got {port}")
         params.port = int(port)
-    meshcat = Meshcat(params)
+    try:
+        meshcat = Meshcat(params)
+    except RuntimeError as e:  # the port is taken, or none is free from 7000 on
+        where = f"port {port}" if port is not None else "a free port from 7000"
+        raise atomic.OutputError(f"Meshcat could not listen on localhost {where} ({e}); "
+                                 "choose another with --port") from None
     _logger.info(f"Meshcat serving at {meshcat.web_url()}")
     return meshcat
 

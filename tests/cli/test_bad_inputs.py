@@ -1239,9 +1239,23 @@ def _(e):
                 "--tolerance-scale", "nan"], ["--tolerance-scale"])
 
 
-@case("flags", "port-zero")
+@case("flags", "port-above-65535")
 def _(e):
-    return Run(["demo", "pouring", "--port", "0", "--out", e.out], ["--port"])
+    return Run(["demo", "pouring", "--port", "70000", "--out", e.out], ["--port", "65535"])
+
+
+@case("flags", "port-in-use")
+def _(e):
+    import socket
+
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    port = taken.getsockname()[1]
+    demo = next(iter(sorted(e.good.planar_dir.rglob("*.json"))))
+    return Run(["demos", "show", demo, "--domain", "planar", "--out", e.tmp / "show.html",
+                "--port", port],
+               [f"port {port}", "--port"], check=taken.close)
 
 
 @case("flags", "scheduler-timeout-negative")

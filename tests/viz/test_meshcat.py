@@ -11,6 +11,7 @@ import ipd_drake.viz.meshcat as mut
 from ipd_drake.domains.pouring.scene import POURING_START_Q
 from ipd_drake.robots.sawyer import TABLETOP_SCENE_URL
 
+
 def red_pixels(image: np.ndarray) -> int:
     """Strongly red pixels: the Sawyer's red links (many of them: the scene really rendered)."""
     rgb = image[..., :3]
