@@ -459,8 +459,3 @@ def point_success(summary: pd.DataFrame, **where: Any) -> Mapping[str, float]:
     r = rows.iloc[0]
     return {"rate": float(r["success_rate"]), "low": float(r["success_low"]),
             "high": float(r["success_high"]), "trials": int(r["trials"])}
-
-
-def domain_study_names(names: Sequence[str]) -> list[str]:
-    """The studies in the order the issue lists them (for help texts)."""
-    return [n for n in STUDIES if n in names]
