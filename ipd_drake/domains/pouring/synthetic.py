@@ -255,7 +255,8 @@ class PouringDemonstratorOptions:
     wobble_fade_in_s: float = 1.5
     # Std of the log speed factor of each move (dimensionless).
     speed_std: float = 0.25
-    # Amplitude of the smooth time warp within a move (dimensionless, < 1 keeps it monotonic).
+    # Amplitude of the smooth time warp within a move (dimensionless; times the noise level,
+    # capped at 0.95 so that the warp stays monotonic at any level).
     speed_warp: float = 0.3
     # Probability of one pause inside each of the lift, traverse and descent.
     pause_probability: float = 0.3
@@ -339,9 +340,6 @@ class PouringDemonstratorOptions:
                              f"got {self.misleading_share!r}")
         if self.wobble_min_period_s > self.wobble_max_period_s:
             raise ValueError("wobble_min_period_s must not exceed wobble_max_period_s")
-        if self.speed_warp * self.noise_level >= 1:
-            raise ValueError("speed_warp * noise_level must be < 1 (the time warp would not be "
-                             "monotonic)")
         if self.cruise_height_m - self.cruise_height_spread_m * self.route_variation \
                 <= MIN_HEIGHT_M or self.hover_height_m - self.hover_height_spread_m \
                 * self.route_variation <= MIN_HEIGHT_M:
@@ -404,7 +402,7 @@ def generate_pouring_demonstrations(num_demos: int, *, rng: np.random.Generator,
 
     Raises:
         ValueError: invalid options or ``num_demos``.
-        RuntimeError: a demonstration failed ``options.max_attempts`` times.
+        ValueError: a demonstration failed ``options.max_attempts`` times.
     """
     if isinstance(num_demos, bool) or not isinstance(num_demos, (int, np.integer)) \
             or num_demos < 0:
@@ -446,7 +444,7 @@ def generate_pouring_demonstration(*, rng: np.random.Generator,
         metadata: extra entries merged into the demonstration's metadata.
 
     Raises:
-        RuntimeError: every one of ``options.max_attempts`` attempts failed.
+        ValueError: every one of ``options.max_attempts`` attempts failed.
     """
     options = options or PouringDemonstratorOptions()
     options.validate()
@@ -464,8 +462,9 @@ def generate_pouring_demonstration(*, rng: np.random.Generator,
                                                          "misleading": bool(misleading),
                                                          **(metadata or {})})
         reasons.append(reason)
-    raise RuntimeError(f"no valid synthetic pouring demonstration in {options.max_attempts} "
-                       f"attempts: {reasons}")
+    raise ValueError(f"no valid synthetic pouring demonstration in {options.max_attempts} "
+                     f"attempts at noise level {options.noise_level:g} (the arm cannot follow "
+                     f"so noisy a demonstrator above level ~2): {'; '.join(reasons[:3])}")
 
 
 # ===================================================================================== internals
@@ -602,8 +601,10 @@ class _Script:
                 base = r["pour_tilt_deg"] / o.pour_rate_deg_s
             else:
                 base = lengths[name] / speeds[name]
-            duration = max(base, 1.0 / o.rate_hz) * math.exp(
-                noise * o.speed_std * float(np.clip(z_speed[index], -2, 2)))
+            # Slower with the noise without bound, faster at most as at level 1 (a person who
+            # is noisier is not quicker; a much faster move would outrun the arm's joints).
+            duration = max(base, 1.0 / o.rate_hz) * math.exp(max(
+                noise * o.speed_std * float(np.clip(z_speed[index], -2, 2)), -2 * o.speed_std))
             move = _Move(min(noise * o.speed_warp, 0.95), warp_c[index])
             self.move_start_s[name] = t
             pause = name != "pour" and u_pause[index, 0] < min(1.0, noise * o.pause_probability)

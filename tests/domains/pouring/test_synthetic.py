@@ -168,7 +168,7 @@ def test_options_and_arguments_are_checked():
     with pytest.raises(TypeError, match="Generator"):
         mut.generate_pouring_demonstrations(1, rng=0)
     for field, value in [("noise_level", -1.0), ("rate_hz", 0.0), ("tilt_wobble_deg", math.nan),
-                         ("max_attempts", 0), ("check_collisions", 1), ("speed_warp", 2.0),
+                         ("max_attempts", 0), ("check_collisions", 1), ("speed_warp", -0.5),
                          ("cruise_height_m", 0.16)]:
         options = dataclasses.replace(mut.PouringDemonstratorOptions(), **{field: value})
         with pytest.raises(ValueError, match=field.split("_")[0]):
@@ -273,3 +273,14 @@ def test_evaluation_config_share_reaches_the_synthetic_participants():
     (demos,) = synthetic_participants(config).values()
     assert [d.metadata["misleading"] for d in demos] == [True, False]
     assert demos[0].metadata["options"]["misleading_share"] == 0.5
+
+
+def test_high_noise_levels_generate_or_say_why():
+    """Level 2 generates (the faster side of the speed noise is capped); level 4 is beyond
+    what the arm can follow and says so in one message naming the level."""
+    options = dataclasses.replace(mut.PouringDemonstratorOptions(), noise_level=2.0)
+    demo, = mut.generate_pouring_demonstrations(1, rng=np.random.default_rng(3), options=options)
+    assert np.all(np.diff(demo.times) > 0)
+    options = dataclasses.replace(options, noise_level=4.0, max_attempts=2)
+    with pytest.raises(ValueError, match="at noise level 4"):
+        mut.generate_pouring_demonstrations(1, rng=np.random.default_rng(3), options=options)
