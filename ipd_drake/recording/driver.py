@@ -69,6 +69,10 @@ class RecordingDriver(Protocol):
         key_bindings: the driver's buttons and keys (motion, and anything else it offers).
         gamepad_buttons: W3C standard-gamepad button index -> driver command, edge-triggered
             (e.g. the d-pad); the session maps the face, start and back buttons itself.
+
+    Optional: a driver of several robots may have ``coordinate_groups`` (group name -> column
+    indices of q, e.g. ``{"sawyer_1": [0, ..., 6], "mobile_base": [7, 8]}``), which the session
+    writes into every demonstration.
     """
 
     domain: str

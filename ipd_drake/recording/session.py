@@ -423,6 +423,7 @@ class RecorderSession:
                              active_constraints=tuple(self._samples_active),
                              domain=self._driver.domain, participant=self.options.participant,
                              configuration_names=tuple(self._driver.configuration_names),
+                             coordinate_groups=getattr(self._driver, "coordinate_groups", {}),
                              metadata=metadata)
 
     def _save(self) -> bool:
