@@ -1,4 +1,4 @@
-"""The hand-over domain's commands: ``demo handover`` and ``evaluate handover``."""
+"""The hand-over domain's commands: ``demo``, ``evaluate`` and ``record handover``."""
 
 from __future__ import annotations
 
@@ -10,12 +10,14 @@ from ipd_drake.cli.common import (
     EXIT_FAILURE,
     add_command,
     add_evaluate_arguments,
+    add_record_arguments,
     add_synthetic_arguments,
     dump_config_if_asked,
     evaluation_config,
     non_negative_int,
     positive_int,
     run_batch_command,
+    run_record_command,
 )
 from ipd_drake.domains.handover.experiment import REPORT_SPEC, HandoverEvaluationConfig
 from ipd_drake.evaluation.config import IP_METHODS
@@ -93,8 +95,19 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_record(args: argparse.Namespace) -> int:
+    """``record handover``: drive both arms and the base in the browser, record demonstrations."""
+    from ipd_drake import domains
+    from ipd_drake.domains.handover.recorder import HandoverDriver, HandoverRecorderOptions
+
+    entry = domains.get("handover")
+    options = HandoverRecorderOptions(start=args.start)
+    return run_record_command(args, make_driver=lambda: HandoverDriver(options),
+                              rules=entry.rules(), inspection_domain=entry.inspection_domain)
+
+
 def register(groups: dict) -> None:
-    """Adds ``demo handover`` and ``evaluate handover``."""
+    """Adds ``demo handover``, ``evaluate handover`` and ``record handover``."""
     defaults = HandoverEvaluationConfig()
     p = add_command(groups["demo"], "handover", cmd_demo,
                     "the cup hand-over (paper Domain IV): plan, print, write a static Meshcat "
@@ -118,3 +131,14 @@ def register(groups: dict) -> None:
                     "the cup hand-over: trials.csv, summary.csv, summary.md (Table IV layout, "
                     "beside the paper's stated outcomes)")
     add_evaluate_arguments(e, defaults, segment_planners=True)
+    if "record" in groups:
+        from ipd_drake.domains.handover.recorder import START_POSES, HandoverRecorderOptions
+
+        r = add_command(groups["record"], "handover", cmd_record,
+                        "drive both Sawyers' hands (W A S D Q E, I K U O J L) and the base "
+                        "(arrows) in the browser, T switches robot, G hands the cup over, 1 2 3 "
+                        "annotate; record demonstrations")
+        add_record_arguments(r, default_rate_hz=HandoverRecorderOptions().rate_hz)
+        r.add_argument("--start", default="start", choices=sorted(START_POSES),
+                       help="where a take starts: the task's start, or transfer_a (the base "
+                            "in region A, arm 1's cup already over the tray's stand)")

@@ -65,6 +65,12 @@ def _register(groups: dict) -> None:
     register(groups)
 
 
+def _show_demonstration(meshcat, demo):
+    from ipd_drake.domains.handover.replay import show_handover_demonstration
+
+    return show_handover_demonstration(meshcat, demo)
+
+
 def _report_spec():
     from ipd_drake.domains.handover.experiment import REPORT_SPEC
 
@@ -75,4 +81,5 @@ ENTRY = DomainEntry(name="handover",
                     title="cup hand-over: two Sawyers and a mobile base (paper Domain IV)",
                     published_format=None, rules=demonstration_rules,
                     inspection_domain=HandoverInspection, inspect_extras=_inspect_extras,
-                    register_commands=_register, report_spec=_report_spec)
+                    register_commands=_register, report_spec=_report_spec,
+                    show_demonstration=_show_demonstration)

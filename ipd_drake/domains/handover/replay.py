@@ -6,6 +6,9 @@ waypoint's holder (arm 1's hand, the tray, arm 2's hand): no single scene holds 
 changes hands. It also draws regions A and B on the floor (translucent green and blue), the
 cup's path (black), the transition keyframes' cup positions (orange) and the intersection
 points' (gold).
+
+:func:`show_handover_demonstration` replays a demonstration the same way (``demos show``); a
+recorded one puts the cup on its holder from the recorder's hand-over ticks.
 """
 
 from __future__ import annotations
@@ -91,3 +94,79 @@ def show_handover_run(meshcat: Meshcat, run) -> float:
         meshcat, scene=HANDOVER_SCENE_URL, path=plan.path, cup_poses=poses,
         region_a=c.region_a_m, region_b=c.region_b_m,
         keyframe_cup_points=np.array(keyframes), intersection_cup_points=np.array(points))
+
+
+def demonstration_holders(demo) -> list[str]:
+    """The cup's holder at each sample of a hand-over demonstration.
+
+    A recorded file says when each hand-over happened (the recorder's metadata
+    ``driver.hand_overs``: the sample from which the new holder has the cup); otherwise the
+    holders come from the annotations, as the planner reads them
+    (:func:`~ipd_drake.domains.handover.problem.holders_along`: the holder changes at the first
+    sample after a run with 2, then with 3).
+    """
+    from ipd_drake.domains.handover.problem import holders_along
+    from ipd_drake.domains.handover.scene import ARM_1
+
+    n = demo.num_ticks
+    recorder = demo.metadata.get("recorder", {}) if isinstance(demo.metadata, dict) else {}
+    driver = recorder.get("driver", {}) if isinstance(recorder, dict) else {}
+    events = driver.get("hand_overs") if isinstance(driver, dict) else None
+    if isinstance(events, list) and all(isinstance(e, dict) for e in events):
+        out, holder, k = [], ARM_1, 0
+        changes = sorted((int(e["sample"]), str(e["to"])) for e in events)
+        for i in range(n):
+            while k < len(changes) and changes[k][0] <= i:
+                holder = changes[k][1]
+                k += 1
+            out.append(holder)
+        return out
+    runs = demo.constraint_runs()
+    holders = holders_along([ids for ids, _, _ in runs])
+    out = [ARM_1] * n
+    for holder, (_, first, end) in zip(holders, runs, strict=True):
+        out[first:end] = [holder] * (end - first)
+    return out
+
+
+def show_handover_demonstration(meshcat: Meshcat, demo) -> float:
+    """Replays a hand-over demonstration (16 coordinates) at its own times.
+
+    Both arms and the base move; the cup is drawn on its holder of every sample
+    (:func:`demonstration_holders`), its path in black; regions A and B are bright while their
+    constraint (2, 3) is annotated and faint otherwise.
+
+    Returns:
+        The replay's duration (s).
+    """
+    from ipd_drake.domains.handover.constraints import HandoverConstraintsConfig
+    from ipd_drake.domains.handover.problem import bare_kinematics
+    from ipd_drake.domains.handover.scene import HANDOVER_SCENE_URL, HOLDER_FRAMES, X_HOLDER_CUP
+
+    kinematics = bare_kinematics()
+    path = np.asarray(demo.configurations, dtype=float)
+    holders = demonstration_holders(demo)
+    poses = [kinematics.frame_pose(HOLDER_FRAMES[h], q).multiply(X_HOLDER_CUP[h])
+             for q, h in zip(path, holders, strict=True)]
+    c = HandoverConstraintsConfig()
+    regions = {2: ("constraints/region_A", c.region_a_m, (0.2, 0.8, 0.3)),
+               3: ("constraints/region_B", c.region_b_m, (0.2, 0.5, 1.0))}
+    for where, region, (r, g, b) in regions.values():
+        for state, alpha in (("on", 0.4), ("off", 0.1)):
+            _region(meshcat, f"{where}/{state}", region, Rgba(r, g, b, alpha))
+    changes = []
+    shown = None
+    t0 = float(demo.times[0])
+    for t, ids in zip(demo.times, demo.active_constraints, strict=True):
+        if ids != shown:
+            for cid, (where, _, _) in regions.items():
+                changes.append((float(t) - t0, f"{where}/on", cid in ids))
+                changes.append((float(t) - t0, f"{where}/off", cid not in ids))
+            shown = ids
+    draw_polyline(meshcat, "trajectory/cup", np.array([X.translation() for X in poses]))
+    meshcat.SetObject(CUP_PATH, Cylinder(CUP_RADIUS, CUP_HEIGHT), Rgba(0.9, 0.9, 0.95, 1.0))
+    meshcat.SetTransform(CUP_PATH, poses[0])
+    meshcat.SetCameraPose(camera_in_world=CAMERA_IN_WORLD, target_in_world=CAMERA_TARGET)
+    return publish_joint_path(meshcat, path=path, scene=HANDOVER_SCENE_URL, model_instance=None,
+                              times=np.asarray(demo.times, dtype=float), visibility=changes,
+                              object_poses={CUP_PATH: poses})

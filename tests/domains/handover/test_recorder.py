@@ -134,7 +134,7 @@ def test_releasing_the_transfer_before_the_hand_over_warns(dut):
     assert "2 released before G" in dut.status_text()
 
 
-def test_a_keyed_take_through_the_session_is_a_valid_hand_over_demonstration(tmp_path):
+def test_a_keyed_take_through_the_session_is_a_valid_hand_over_demonstration(tmp_path, capsys):
     from ipd_drake.recording.session import RecorderOptions, RecorderSession
     from ipd_drake.viz.meshcat import make_meshcat
 
@@ -176,11 +176,22 @@ def test_a_keyed_take_through_the_session_is_a_valid_hand_over_demonstration(tmp
     runs = demo.constraint_runs()
     holders = holders_along([ids for ids, _, _ in runs])
     assert holders == [ARM_1, ARM_1, TRAY, TRAY, ARM_2]
-    for h, (ids, first, last) in zip(hand_overs, (runs[1], runs[3]), strict=True):
-        assert first <= h["sample"] <= last, (h, ids, first, last)
+    for h, (ids, first, end) in zip(hand_overs, (runs[1], runs[3]), strict=True):
+        assert first <= h["sample"] < end, (h, ids, first, end)
     info = inspect_demonstration(demo, entry.inspection_domain())
     shares = [s["satisfied_share"] for s in info["segments"]]
     assert shares[1] == 1.0 and shares[3] < 1.0  # 3 is on while arm 2 comes down to the cup
     constraints = driver.constraints
     assert math.degrees(constraints.tilt_rad(ARM_2, q_end)) < 5.0
     assert entry.inspect_extras(demo)["base_side_at_transfer_a"] == "start"
+    # demos show replays it, the cup on the holders the recorder noted.
+    from ipd_drake.cli import main
+    from ipd_drake.domains.handover.replay import demonstration_holders
+
+    noted = demonstration_holders(demo)
+    assert noted[hand_overs[0]["sample"] - 1] == ARM_1 and noted[hand_overs[0]["sample"]] == TRAY
+    assert noted[-1] == ARM_2
+    assert main(["demos", "show", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "(1) -> (1,2) -> (1) -> (1,3) -> (1)" in out
+    assert (tmp_path / "handover-001.html").stat().st_size > 100_000
