@@ -63,7 +63,7 @@ def _rot(axis, deg: float) -> RotationMatrix:
     return RotationMatrix(AngleAxis(math.radians(deg), np.asarray(axis, dtype=float)))
 
 
-def handover_take_plan(kinematics, *, arc_ticks: int = 70) -> list[Step]:
+def handover_take_plan(kinematics, *, arc_ticks: int = 14) -> list[Step]:
     """The plan from the recorder's ``start`` pose (see the module docstring).
 
     Args:
@@ -115,10 +115,13 @@ def handover_take_plan(kinematics, *, arc_ticks: int = 70) -> list[Step]:
         for k in keys:
             E[{"x+": 0, "x-": 0, "y+": 1, "y-": 1}[k]] += _STEP_M if k[-1] == "+" else -_STEP_M
         want = int(round(s * turn_deg / _TURN_DEG))
+        turned = abs(want - turns)
         while turns != want:
             keys.append("turn_left" if want > turns else "turn_right")
             turns += 1 if want > turns else -1
-        steps.append(Step(tuple(keys), 0.06))
+        moved = _STEP_M * sum(k in ("x+", "x-", "y+", "y-") for k in keys) / math.sqrt(2)
+        steps.append(Step(tuple(keys), max(moved / _HAND_M_S,
+                                           turned * _TURN_DEG / _TURN_DEG_S) + 0.02))
     steps[-1] = Step(steps[-1].commands, 0.5)
     R = _rot((0, 0, 1), turns * _TURN_DEG).multiply(R)
     # ---- down into the transfer box
@@ -152,10 +155,11 @@ def handover_take_plan(kinematics, *, arc_ticks: int = 70) -> list[Step]:
              + _presses(math.degrees(w[1]), "tilt_forward", "tilt_back", _TURN_DEG))
     axes = {"tilt_right": (1, 0, 0), "tilt_left": (-1, 0, 0), "tilt_forward": (0, 1, 0),
             "tilt_back": (0, -1, 0)}
-    for k in tilts:  # one press per tick, composed in that order
-        steps.append(Step((k,), 0.03))
-        R = _rot(axes[k], _TURN_DEG).multiply(R)
-    steps[-1] = Step(steps[-1].commands, 0.5)
+    # One burst: the presses of a tick add up to one rotation vector.
+    steps.append(Step(tuple(tilts), len(tilts) * _TURN_DEG / _TURN_DEG_S + 0.5))
+    w_pressed = sum(np.asarray(axes[k], dtype=float) for k in tilts) * math.radians(_TURN_DEG)
+    R = RotationMatrix(AngleAxis(np.linalg.norm(w_pressed),
+                                 w_pressed / np.linalg.norm(w_pressed))).multiply(R)
     G = E + R.multiply(P_EG)
     goal = kinematics.frame_pose(CUP_SPOT, q).multiply([0.0, 0.0, _BOX_MIDDLE_Z_M])
     keys = (_presses(goal[0] - G[0], "x+", "x-", _STEP_M)
