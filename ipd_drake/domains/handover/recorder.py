@@ -250,19 +250,17 @@ class HandoverDriver:
     # ------------------------------------------------------------------ motion
     def apply(self, commands: Sequence[str], *, motion: np.ndarray | None, dt_s: float,
               active: frozenset[int]) -> StepResult:
-        """One tick: switches and hand-overs in order, then one step of the selected arm's
-        hand and one of the base."""
+        """One tick: switches and hand-overs in order, then one step of each arm's hand and of
+        the base toward what was pressed for them (a robot left mid-motion by T still carries
+        out its presses; the keys drive the robot selected when they were pressed)."""
         self._applied += 1
         self._watch_annotations(active)
         refused = None
-        arm_commands: list[str] = []
+        arm_commands: dict[str, list[str]] = {ARM_1: [], ARM_2: []}
         base_presses = np.zeros(2)
         for c in commands:
             if c == "switch":
                 self.driven = ROBOTS[(ROBOTS.index(self.driven) + 1) % len(ROBOTS)]
-                for teleop in self.teleops.values():
-                    teleop.reset()
-                self._base_target = None
             elif c == "hand_over":
                 refused = self._hand_over(active) or refused
             elif c in BASE_MOVES:
@@ -272,18 +270,18 @@ class HandoverDriver:
             elif self.driven == BASE:
                 refused = "the base moves in x and y only (T selects an arm)"
             else:
-                arm_commands.append(c)
+                arm_commands[self.driven].append(c)
         moved = False
         base_motion = base_presses * self.options.base_step_m
         if self.driven == BASE and motion is not None:
             base_motion = base_motion + np.asarray(motion, dtype=float)[3:5]
-        if self.driven in self.teleops:
-            displacement = arm_twist(arm_commands, self.options.arm)
-            if motion is not None:
+        for arm, teleop in self.teleops.items():
+            displacement = arm_twist(arm_commands[arm], self.options.arm)
+            if arm == self.driven and motion is not None:
                 displacement = displacement + np.asarray(motion, dtype=float)
-            cols, full = self._with_arm(self.driven)
-            q_arm, result = self.teleops[self.driven].step(
-                self._q[cols], displacement, dt_s, checker=self.checker, full_positions=full)
+            cols, full = self._with_arm(arm)
+            q_arm, result = teleop.step(self._q[cols], displacement, dt_s,
+                                        checker=self.checker, full_positions=full)
             self._q[cols] = q_arm
             moved |= result.moved
             refused = result.refused or refused
@@ -382,9 +380,6 @@ class HandoverDriver:
         to = TRAY if self.holder == ARM_1 else ARM_2
         self.hand_overs.append((self._applied - 1, self.holder, to))
         self.holder = to
-        for teleop in self.teleops.values():
-            teleop.reset()
-        self._base_target = None
         return None
 
     def gamepad_motion(self, axes: Sequence[float], button_values: Sequence[float],

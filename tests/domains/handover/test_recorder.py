@@ -92,6 +92,17 @@ def test_arrows_drive_the_base_and_t_switches_the_robot(dut):
     assert dut.driven == ARM_1
 
 
+def test_a_robot_left_mid_motion_by_t_carries_out_its_presses(dut):
+    dut.reset()
+    X0 = _hand(dut, ARM_1)
+    dut.apply(["z+"] * 20, motion=None, dt_s=_DT, active=_NONE)  # 0.20 m: over 0.4 s
+    dut.apply(["switch", "base_x+"], motion=None, dt_s=_DT, active=_NONE)
+    assert _press(dut, "x+", 5) == []  # W now drives the base
+    np.testing.assert_allclose(_hand(dut, ARM_1).translation() - X0.translation(),
+                               [0, 0, 0.20], atol=2e-3)
+    np.testing.assert_allclose(dut.q[7], -1.00 + 0.12, atol=1e-12)
+
+
 def test_the_base_stops_at_its_limits_and_at_the_wall(dut):
     dut.reset()
     refused = _press(dut, "base_x-", 20)  # from x = -1.00 to the limit -1.25
