@@ -3,23 +3,20 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 from ipd_drake.atomic import output_folder
 from ipd_drake.cli.common import (
     EXIT_FAILURE,
     add_command,
+    add_demo_arguments,
     add_evaluate_arguments,
-    add_synthetic_arguments,
+    demo_config,
     dump_config_if_asked,
     evaluation_config,
-    non_negative_int,
     positive_int,
     run_batch_command,
 )
 from ipd_drake.domains.handover.experiment import REPORT_SPEC, HandoverEvaluationConfig
-from ipd_drake.evaluation.config import IP_METHODS
-from ipd_drake.sequencing.ipd_relaxation import SAMPLINGS
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -30,17 +27,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from ipd_drake.viz.meshcat import export_static_html, make_meshcat, serve_until_interrupted
 
     out = output_folder(args.out, flag="--out")
-    config = dataclasses.replace(
-        HandoverEvaluationConfig(), demos=args.demos or "", synthetic_participants=1,
-        synthetic_demos_per_participant=args.num_demos,
-        participants=[args.participant] if args.participant else [])
-    if args.synthetic_seed is not None:
-        config.synthetic_seed = args.synthetic_seed
-    else:
-        config.seed = args.seed
-    if args.synthetic_noise is not None:
-        config.synthetic_noise_level = args.synthetic_noise
-    config.validate()
+    config = demo_config(args, HandoverEvaluationConfig)
     run = run_handover_demo(config, method=args.ip_method, sampling=args.sampling,
                             seed=args.seed)
     scores, plan = run.scores, run.plan
@@ -58,6 +45,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
               f"({ip.q[7]:.2f}, {ip.q[8]:.2f}) m")
     reason = scores["failure_reason"]
     print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    if plan.retries:
+        print(f"remedy: {len(plan.retries)} retries")
     if scores.get("side_a_enter"):
         print(f"transfer A on the {scores['side_a_enter']} side of the wall's stem")
     if plan.success:
@@ -99,21 +88,11 @@ def register(groups: dict) -> None:
     p = add_command(groups["demo"], "handover", cmd_demo,
                     "the cup hand-over (paper Domain IV): plan, print, write a static Meshcat "
                     "replay of both arms, the base and the cup")
-    p.add_argument("--demos", metavar="PATH", help="demonstrations in our JSON format (a folder "
-                   "of participant folders or of files) instead of synthetic ones")
-    p.add_argument("--participant", help="which participant of --demos (default: the first)")
-    p.add_argument("--num-demos", type=positive_int,
-                   default=defaults.synthetic_demos_per_participant,
-                   help=f"synthetic demonstrations ({defaults.synthetic_demos_per_participant})")
-    add_synthetic_arguments(p, defaults)
-    p.add_argument("--ip-method", default="OO", choices=IP_METHODS)
-    p.add_argument("--sampling", default="biased", choices=SAMPLINGS)
     p.add_argument("--meshcat", action="store_true",
                    help="also serve the scene live on localhost until Ctrl-C")
     p.add_argument("--port", type=positive_int, default=None,
                    help="Meshcat's port (default: the first free one from 7000)")
-    p.add_argument("--seed", type=non_negative_int, default=0)
-    p.add_argument("--out", default="out/demo_handover", help="output folder for the replay")
+    add_demo_arguments(p, defaults, out="out/demo_handover", out_help="the replay")
     e = add_command(groups["evaluate"], "handover", cmd_evaluate,
                     "the cup hand-over: trials.csv, summary.csv, summary.md (Table IV layout, "
                     "beside the paper's stated outcomes)")

@@ -71,8 +71,18 @@ def _report_spec():
     return REPORT_SPEC
 
 
+def _experiment():
+    from ipd_drake.domains import ExperimentHooks
+    from ipd_drake.domains.handover import experiment
+
+    return ExperimentHooks(experiment.HandoverEvaluationConfig,
+                           experiment.synthetic_participants, experiment.build_task,
+                           misleading="the transfer spot in the pocket behind the T-wall's stem")
+
+
 ENTRY = DomainEntry(name="handover",
                     title="cup hand-over: two Sawyers and a mobile base (paper Domain IV)",
                     published_format=None, rules=demonstration_rules,
                     inspection_domain=HandoverInspection, inspect_extras=_inspect_extras,
-                    register_commands=_register, report_spec=_report_spec)
+                    register_commands=_register, report_spec=_report_spec,
+                    experiment=_experiment)

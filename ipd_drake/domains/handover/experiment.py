@@ -55,9 +55,7 @@ from ipd_drake.evaluation.config import EvaluationConfig
 from ipd_drake.evaluation.report import ReportSpec
 from ipd_drake.evaluation.trials import IpdRelaxationTask, TrialKey, TrialRow, trial_keys
 from ipd_drake.lfd.demonstrations import Demonstration
-from ipd_drake.lfd.importers import load_participants, select_participants
 from ipd_drake.lfd.keyframes import KeyframeModel, KeyframeModelOptions, fit_keyframe_model
-from ipd_drake.lfd.validation import check_demonstrations
 from ipd_drake.planning.cbirrt import CbirrtOptions
 from ipd_drake.planning.segment import SmoothingOptions
 from ipd_drake.robots import sawyer
@@ -188,7 +186,7 @@ def score_plan(plan: SequencePlan, problem: HandoverProblem,
                reference: np.ndarray | None) -> dict:
     """The metric values of one plan; NaN (or "") where not defined."""
     values = dict(success=bool(plan.success), planning_time_s=plan.planning_time_s,
-                  failure_reason=plan.failure_reason)
+                  failure_reason=plan.failure_reason, retries=len(plan.retries))
     sequence = [tuple(s) for s in plan.constraint_sequence]
     entering = [k for k in range(len(sequence) - 1)
                 if 2 not in sequence[k] and 2 in sequence[k + 1]]
@@ -294,34 +292,28 @@ def build_task(config: HandoverEvaluationConfig,
 def synthetic_participants(config: EvaluationConfig, *,
                            setup: HandoverDemonstrationSetup | None = None
                            ) -> dict[str, list[Demonstration]]:
-    """Built-in synthetic teleoperators, one seeded generator per participant."""
-    found = {}
-    seed = config.synthetic_base_seed()
+    """Built-in synthetic teleoperators, one seeded generator per participant (a share
+    ``config.synthetic_misleading_share`` of each one's demonstrations misleading)."""
     setup = setup or HandoverDemonstrationSetup()
-    for k in range(config.synthetic_participants):
-        name = f"synthetic_{k + 1}"
-        rng = np.random.default_rng(np.random.SeedSequence([seed, _SYNTHETIC_STREAM, k]))
-        found[name] = generate_handover_demonstrations(
-            config.synthetic_demos_per_participant, rng=rng, participant=name, setup=setup,
-            options=HandoverDemonstratorOptions(noise_level=config.synthetic_noise_level))
-    return found
+    options = HandoverDemonstratorOptions(noise_level=config.synthetic_noise_level,
+                                          misleading_share=config.synthetic_misleading_share)
+
+    def generate(name: str, rng: np.random.Generator) -> list[Demonstration]:
+        return generate_handover_demonstrations(config.synthetic_demos_per_participant,
+                                                rng=rng, participant=name, setup=setup,
+                                                options=options)
+
+    return config.synthetic_demonstrators(generate, stream=_SYNTHETIC_STREAM)
 
 
 def load_handover_participants(config: EvaluationConfig, *,
                                setup: HandoverDemonstrationSetup | None = None
                                ) -> dict[str, list[Demonstration]]:
     """Demonstrations per participant from ``config.demos`` (our JSON format; the synthetic
-    teleoperators when empty), checked against the domain's rules."""
-    if config.demos:
-        found = load_participants(config.demos, domain=DOMAIN_NAME, published_format=None)
-    else:
-        found = synthetic_participants(config, setup=setup)
-    selected = select_participants(found, config.participants,
-                                   source=config.demos or "synthetic demonstrations")
-    rules = demonstration_rules()
-    for demos in selected.values():
-        check_demonstrations(demos, rules)
-    return selected
+    teleoperators when empty), checked with the domain's rules as they load."""
+    return config.load_demonstrations(
+        domain=DOMAIN_NAME, published_format=None, rules=demonstration_rules(),
+        synthetic=lambda c: synthetic_participants(c, setup=setup))
 
 
 # ----------------------------------------------------------------------------- one run

@@ -82,10 +82,12 @@ from ipd_drake.domains.handover.scene import (
     NQ,
     P_EG,
     ROUTE,
+    STEM_X_M,
     TRAY,
     group_mask,
 )
 from ipd_drake.lfd.demonstrations import Demonstration
+from ipd_drake.lfd.synthetic import misleading_flags
 from ipd_drake.manifolds.constraints import (
     MovingCoordinatesConstraint,
     ProjectionOptions,
@@ -119,6 +121,10 @@ _NUM_WAITS = len(MOVES) + 1
 _NUM_ROUTE = 16
 # The wrist joint whose rotation tilts a side-held cup most (right_j5).
 _WRIST = 5
+# Half-width of the band around the stem's centreline (x) in which the base's body meets the
+# stem (m: half the 0.40 m chassis, half the 0.06 m stem, 2 cm margin): a misleading
+# demonstration's drives are not collision-checked there.
+_STEM_BAND_HALF_WIDTH_M = 0.25
 
 
 @dataclasses.dataclass
@@ -218,6 +224,20 @@ class HandoverDemonstratorOptions:
     # Attempts per demonstration before giving up.
     max_attempts: int = 8
 
+    # ---------------------------------------------------------------- misleading demonstrations
+    # Share in [0, 1] of the demonstrations of one call that mislead (the first
+    # ``misleading_count`` of them, :func:`ipd_drake.lfd.synthetic.misleading_flags`):
+    # dimensionless. A misleading demonstration sets the cup down with the base in the pocket
+    # (see the module docstring); every other choice is the honest one.
+    misleading_share: float = 0.0
+    # The base at transfer A of a misleading demonstration (in region A's pocket side, behind
+    # the stem) and its spread (m).
+    misleading_base_xy_m: tuple[float, float] = (0.03, -0.53)
+    misleading_base_spread_m: tuple[float, float] = (0.08, 0.05)
+    # How far arm 1's hand rises straight up after the release in a misleading demonstration
+    # before it retracts (m).
+    misleading_raise_m: float = 0.30
+
     def validate(self) -> None:
         """Raises ValueError naming the first out-of-range field."""
         for f in dataclasses.fields(self):
@@ -251,6 +271,9 @@ class HandoverDemonstratorOptions:
                 raise ValueError(f"HandoverDemonstratorOptions.{name} must be > 0")
         if self.wobble_min_period_s > self.wobble_max_period_s:
             raise ValueError("wobble_min_period_s must not exceed wobble_max_period_s")
+        if self.misleading_share > 1:
+            raise ValueError("HandoverDemonstratorOptions.misleading_share must be in [0, 1], "
+                             f"got {self.misleading_share!r}")
         if self.upright_target_rad >= TILT_BOUND_RAD:
             raise ValueError(f"upright_target_rad must be below the constraint's "
                              f"{TILT_BOUND_RAD} rad")
@@ -309,9 +332,11 @@ def generate_handover_demonstrations(num_demos: int, *, rng: np.random.Generator
     if num_demos == 0:
         return []
     setup = setup or HandoverDemonstrationSetup()
+    flags = misleading_flags(int(num_demos), options.misleading_share)
     demos = [generate_handover_demonstration(
         rng=np.random.default_rng(int(seed)), options=options, participant=participant,
-        setup=setup, metadata={"demo_index": index, "demo_seed": int(seed)})
+        setup=setup, misleading=flags[index],
+        metadata={"demo_index": index, "demo_seed": int(seed)})
         for index, seed in enumerate(seeds)]
     _logger.info(f"generated {len(demos)} synthetic hand-over demonstration(s) at noise "
                  f"{options.noise_level:g}, {sum(d.num_ticks for d in demos)} ticks in all")
@@ -322,8 +347,12 @@ def generate_handover_demonstration(*, rng: np.random.Generator,
                                     options: HandoverDemonstratorOptions | None = None,
                                     participant: str = "synthetic",
                                     setup: HandoverDemonstrationSetup | None = None,
+                                    misleading: bool = False,
                                     metadata: dict | None = None) -> Demonstration:
     """One synthetic hand-over demonstration (see :func:`generate_handover_demonstrations`).
+
+    ``misleading``: set the cup down with the base in the pocket behind the stem (the
+    misleading choice of the module docstring) instead of on the start side.
 
     Raises:
         RuntimeError: every one of ``options.max_attempts`` attempts failed.
@@ -333,12 +362,13 @@ def generate_handover_demonstration(*, rng: np.random.Generator,
     setup = setup or HandoverDemonstrationSetup()
     reasons = []
     for attempt in range(1, options.max_attempts + 1):
-        script = _Script(options, rng, setup)
+        script = _Script(options, rng, setup, misleading=misleading)
         q, reason = script.run()
         if q is not None:
             if attempt > 1:
                 _logger.debug(f"synthetic hand-over demo needed {attempt} attempts: {reasons}")
             return script.demonstration(q, participant, {"attempts": attempt,
+                                                         "misleading": bool(misleading),
                                                          **(metadata or {})})
         reasons.append(reason)
     raise RuntimeError(f"no valid synthetic hand-over demonstration in {options.max_attempts} "
@@ -384,9 +414,10 @@ class _Script:
     """One attempt: the draws, the key configurations, the timeline and the annotations."""
 
     def __init__(self, options: HandoverDemonstratorOptions, rng: np.random.Generator,
-                 setup: HandoverDemonstrationSetup):
+                 setup: HandoverDemonstrationSetup, *, misleading: bool = False):
         o = self.opt = options
         self.setup = setup
+        self.misleading = bool(misleading)
         self.kin = setup.kinematics
         noise = self.noise = float(options.noise_level)
         self.var = float(options.route_variation)
@@ -482,8 +513,11 @@ class _Script:
         o = self.opt
         R = ROUTE
         r = self._route
-        base_a = np.array(o.transfer_a_base_xy_m) + [r(0, o.transfer_a_base_spread_m[0]),
-                                                     r(1, o.transfer_a_base_spread_m[1])]
+        # The one choice a misleading demonstration changes (same draws, other nominal).
+        nominal_a, spread_a = ((o.misleading_base_xy_m, o.misleading_base_spread_m)
+                               if self.misleading else
+                               (o.transfer_a_base_xy_m, o.transfer_a_base_spread_m))
+        base_a = np.array(nominal_a) + [r(0, spread_a[0]), r(1, spread_a[1])]
         base_b = np.array(o.transfer_b_base_xy_m) + [r(2, o.transfer_b_base_spread_m[0]),
                                                      r(3, o.transfer_b_base_spread_m[1])]
         offset_a = np.array([r(4, o.grasp_offset_spread_m), r(5, o.grasp_offset_spread_m)])
@@ -521,6 +555,12 @@ class _Script:
             q[base] = base_a + nudge
             keys["release_a"] = self._ik(q, ARM_1, np.r_[offset_a, o.settled_height_m],
                                          measured_in=CUP_SPOT)
+            if self.misleading:
+                # From the pocket side a joint-space retraction sweeps the wrist over the stem:
+                # the hand first rises straight up.
+                q = keys["release_a"]
+                keys["raised_a"] = self._ik(q, ARM_1, self._grasp_world(ARM_1, q)
+                                            + [0, 0, o.misleading_raise_m])
             q = keys["release_a"].copy()
             q[arm1] = ARM_1_RETRACTED
             keys["retracted_a"] = q.copy()
@@ -574,6 +614,8 @@ class _Script:
         if name == "settle_a":
             return [(k["arrive_a"], k["release_a"])]
         if name == "retract_a":
+            if "raised_a" in k:
+                return [(k["release_a"], k["raised_a"]), (k["raised_a"], k["retracted_a"])]
             return [(k["release_a"], k["retracted_a"])]
         if name == "drive_b":
             points = [k["retracted_a"]] + [with_base(k["retracted_a"], v) for v in self.via_b] \
@@ -694,9 +736,24 @@ class _Script:
                 out.append((ARM_2,))
         return out
 
+    def _through_the_stem(self) -> np.ndarray:
+        """Per tick, whether a misleading demonstration's base is driving through the stem's
+        band (the part of drive_a and drive_b that no real base could drive)."""
+        through = np.zeros(self.times.size, dtype=bool)
+        if not self.misleading:
+            return through
+        for name in ("drive_a", "drive_b"):
+            start, end = self.move_spans[name]
+            through |= (self.times >= start) & (self.times <= end)
+        return through
+
     def _check_collisions(self, Q: np.ndarray) -> str:
         problem = self.setup.problem
+        x = Q[:, COORDINATE_GROUPS[BASE][0]]
+        skip = self._through_the_stem() & (np.abs(x - STEM_X_M) < _STEM_BAND_HALF_WIDTH_M)
         for i, holders in enumerate(self.holders_at(self.times)):
+            if skip[i]:
+                continue
             if not config_collision_free(problem.variant(holders).checker, Q[i]):
                 return f"collision at t = {self.times[i]:.2f} s (cup on {'+'.join(holders)})"
         return ""
