@@ -71,8 +71,11 @@ CBiRRT2, 90 % biased / 10 % uniform sampling.
    search and the 16-coordinate segment with uniform sampling needed 10x the iterations.
 9. *Demonstrations* (:mod:`.synthetic`): none were published, so a synthetic teleoperator
    drives one robot at a time along the design study's route, with human-like noise and early
-   or late annotation toggles; three demonstrations by default. It always uses the start side
-   of region A (a demonstrator who knows the wall).
+   or late annotation toggles; three demonstrations by default. It uses the start side of
+   region A (a demonstrator who knows the wall); a misleading share of its demonstrations
+   (``--synthetic-misleading``, ``study misleading``) sets the cup down in the pocket instead,
+   driving through the stem (a demonstration no real base could give: the one choice that dooms
+   the rest, as issue 12 asks).
 10. *Metrics* (:mod:`.experiment`): success = every point and segment found; A2S over the
     cup's world position trace; A2F at the strict tolerance (1e-3) every 0.01; the hand-over
     columns (points on the sets, cup jump at a change of holder, side of the stem at transfer

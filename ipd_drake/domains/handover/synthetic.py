@@ -17,7 +17,8 @@ MovingCoordinatesConstraint`). The moves, in order, and the annotations (``(1)``
 tick: the cup is upright when the recording starts):
 
 1. ``(1)``: arm 1 lifts the cup off table 1's air space; the base drives from its start to the
-   **start side** of region A (the demonstrator knows the wall: the pocket side is a dead end),
+   **start side** of region A (the demonstrator knows the wall: the pocket side is a dead end;
+   a misleading demonstration goes to the pocket instead, see below),
    via the passage at the crossbar's left end; arm 1 carries the cup over the tray's stand and
    lowers it into the transfer box.
 2. ``(1,2)`` ("2 on" at the arrival): arm 1 sets the cup down (the grasp point sinks to 3 mm
@@ -48,6 +49,24 @@ nominal toggle times, which lie in the waits after the arrivals, so the sequence
 ``(1) -> (1,2) -> (1) -> (1,3) -> (1)``; an early "2 on" is annotated while the cup is still
 coming down, a late "2 off" while the hand is already lifting). At ``noise_level = 0`` every
 annotated constraint holds on every tick and the toggles are on time.
+
+**Misleading demonstrations** (``misleading_share``; the first
+:func:`~ipd_drake.lfd.synthetic.misleading_count` demonstrations of a call,
+``metadata["misleading"]``). A misleading teleoperator sets the cup down with the base in the
+**pocket** behind the stem (``misleading_base_xy_m``, x -0.05..0.11 with the route variation):
+the part of region A that satisfies constraint 2 as well as the start side does but from which
+neither the start nor region B can be reached, so both of its transfer-A intersection points
+doom the segments before and after them. Such a demonstration cannot be driven, and the
+teleoperator drives it as if the stem were not there (a demonstrator who ignores the wall, or
+who demonstrates in a simulator without it): drive_a's last leg runs from the passage straight
+through the stem to the pocket, drive_b's first leg straight back through it; the ticks of the
+drives with the base within 0.25 m of the stem's centreline are not collision-checked (every
+other tick is, as above). After the release arm 1's hand first rises 0.30 m straight up
+(``misleading_raise_m``) before it retracts: from the pocket side a joint-space retraction
+sweeps the wrist over the stem. Every other choice and every random draw is the honest twin's
+(the same draws give the pocket spot instead of the start-side spot; an attempt that fails is
+redrawn as usual, and then the twins differ). Measured with
+``scripts/probe_handover_misleading.py``: see the README (Domain IV).
 
 **Validity.** Every configuration is within the position limits and collision-free with the cup
 on its physical holder (arm 1 until the release, the tray until arm 2's grasp, then arm 2), and

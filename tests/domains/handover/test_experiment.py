@@ -163,3 +163,34 @@ def test_bad_demonstrations_are_one_error_line(tmp_path, demos, capsys):
                  "--workers", "0", "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert code == 2 and err.startswith("error:") and "16" in err and "d.json" in err
+
+
+def test_config_wires_the_misleading_share_and_the_study_hook(demo_setup):
+    from ipd_drake import domains
+
+    config = mut.HandoverEvaluationConfig(synthetic_misleading_share=1.0,
+                                          synthetic_demos_per_participant=1)
+    found = mut.load_handover_participants(config, setup=demo_setup)
+    assert list(found) == ["synthetic_1"]
+    assert found["synthetic_1"][0].metadata["misleading"] is True
+    hooks = domains.get("handover").experiment()
+    assert hooks.config_type is mut.HandoverEvaluationConfig
+    assert hooks.build_task is mut.build_task and "pocket" in hooks.misleading
+
+
+def test_rows_record_the_remedys_retries(problem, oo_plan):
+    plan = dataclasses.replace(oo_plan, retries=["a", "b"])
+    assert mut.score_plan(plan, problem, None)["retries"] == 2
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--num-demos", "1001"], "--num-demos"),
+    (["--synthetic-misleading", "1.5"], "--synthetic-misleading"),
+    (["--remedy-budget", "0"], "--remedy-budget"),
+])
+def test_demo_flags_shared_with_the_other_domains_are_checked(argv, message, capsys):
+    from ipd_drake.cli import main
+
+    assert main(["demo", "handover", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error:") and message in err

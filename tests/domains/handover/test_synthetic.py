@@ -90,3 +90,74 @@ def test_bad_options_are_refused(change):
         dataclasses.replace(mut.HandoverDemonstratorOptions(), **change).validate()
     with pytest.raises(ValueError, match="num_demos"):
         mut.generate_handover_demonstrations(-1, rng=np.random.default_rng(0))
+
+
+def _transfer_a_ticks(demo) -> tuple[int, int]:
+    """The first and the last tick annotated with constraint 2 (transfer A)."""
+    runs = [(first, end) for ids, first, end in demo.constraint_runs() if 2 in ids]
+    return runs[0][0], runs[-1][1] - 1
+
+
+@pytest.fixture(scope="module")
+def two_thirds_misleading(demo_setup):
+    options = mut.HandoverDemonstratorOptions(misleading_share=0.67)
+    return mut.generate_handover_demonstrations(3, rng=np.random.default_rng(7),
+                                                options=options, setup=demo_setup)
+
+
+def test_misleading_demonstrations_set_the_cup_down_in_the_pocket(problem, demos,
+                                                                   two_thirds_misleading):
+    from ipd_drake.domains.handover.scene import side_of_stem
+
+    # misleading_count(3, 0.67) = 2: the first two mislead, the third is honest.
+    assert [d.metadata["misleading"] for d in two_thirds_misleading] == [True, True, False]
+    check_demonstrations(two_thirds_misleading, demonstration_rules())
+    for d in two_thirds_misleading:
+        assert d.constraint_sequence() == list(mut.INTENDED_SEQUENCE)
+        side = "pocket" if d.metadata["misleading"] else "start"
+        enter, leave = _transfer_a_ticks(d)
+        assert side_of_stem(d.configurations[enter]) == side
+        assert side_of_stem(d.configurations[leave]) == side
+        # Transfer A is still demonstrated on its set (constraint 2: base in region A, cup at
+        # the stand) where the annotation is on time: at the release.
+        release = int(round(d.metadata["release_time_s"] * 20.0))
+        c = problem.constraint_for_segment(list(mut.INTENDED_SEQUENCE), 1)
+        assert np.all(np.abs(c.value(d.configurations[release])) <= 3 * c.tolerance)
+    for d in demos:
+        assert not d.metadata["misleading"]
+        assert side_of_stem(d.configurations[_transfer_a_ticks(d)[0]]) == "start"
+
+
+def test_misleading_demonstrations_are_the_honest_twins_with_one_choice_changed(
+        demos, two_thirds_misleading):
+    # The honest third is bitwise the honest demonstration of the same seed.
+    assert np.array_equal(two_thirds_misleading[2].configurations, demos[2].configurations)
+    twin, honest = two_thirds_misleading[0].metadata["route"], demos[0].metadata["route"]
+    changed = {k for k in honest if twin[k] != honest[k]}
+    assert changed == {"transfer_a_base_xy_m"}
+    assert twin["transfer_a_base_xy_m"][0] > -0.17 > honest["transfer_a_base_xy_m"][0]
+
+
+def test_misleading_demonstrations_are_seeded(demo_setup, two_thirds_misleading):
+    options = mut.HandoverDemonstratorOptions(misleading_share=0.67)
+    again = mut.generate_handover_demonstrations(1, rng=np.random.default_rng(7),
+                                                 options=options, setup=demo_setup)[0]
+    assert np.array_equal(again.configurations, two_thirds_misleading[0].configurations)
+    assert again.active_constraints == two_thirds_misleading[0].active_constraints
+
+
+def test_misleading_demonstrations_collide_only_driving_through_the_stem(
+        problem, two_thirds_misleading):
+    d = two_thirds_misleading[0]
+    holders = demonstration_holders(d)
+    spans = [d.metadata["move_times_s"][m] for m in ("drive_a", "drive_b")]
+    for k in range(0, d.num_ticks, 5):
+        driving = any(a <= d.times[k] <= b for a, b in spans)
+        if driving and abs(d.configurations[k, 7] + 0.40) < 0.25:
+            continue  # the base is in the stem's band: the drive no real base could make
+        assert problem.is_valid(d.configurations[k], (holders[k],))
+
+
+def test_misleading_share_is_validated():
+    with pytest.raises(ValueError, match="misleading_share"):
+        mut.HandoverDemonstratorOptions(misleading_share=1.5).validate()
