@@ -194,3 +194,19 @@ def test_demo_flags_shared_with_the_other_domains_are_checked(argv, message, cap
     assert main(["demo", "handover", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error:") and message in err
+
+
+def test_the_misleading_study_builds_on_the_hand_over():
+    from ipd_drake import domains
+    from ipd_drake.evaluation.studies import StudyOptions, build_study
+
+    hooks = domains.get("handover").experiment()
+    config = hooks.config_type(synthetic_demos_per_participant=1)
+    options = StudyOptions(study="misleading", levels=[0.0, 1.0], trials=1, participants=1,
+                           ip_methods=["OO"])
+    task, keys = build_study(options, config, domain="handover",
+                             synthetic=hooks.synthetic_participants, build_task=hooks.build_task)
+    assert [(k.level, k.ip_method) for k in keys] == [(0.0, "OO"), (1.0, "OO")]
+    demos = task.inner.demos_by_participant
+    assert [d.metadata["misleading"] for d in demos["1/synthetic_1"]] == [True]
+    assert [d.metadata["misleading"] for d in demos["0/synthetic_1"]] == [False]
