@@ -75,6 +75,7 @@ class Good:
     biased: list[dict]  # published Sawyer records (Domain I, no annotations)
     own_planar: dict  # our format
     own_pouring: dict
+    own_handover: dict  # our format, 16 coordinates with coordinate groups
     planar_dir: Path  # participant_1/ with two published planar files
     pouring_dir: Path
     biased_dir: Path
@@ -96,6 +97,7 @@ STORE_ARGS = ["evaluate", "planar", "--participants", "synthetic_1", "--trials",
 @pytest.fixture(scope="module")
 def good(tmp_path_factory) -> Good:
     from ipd_drake.domains.biased_sampling.synthetic import generate_sawyer_pose_demonstrations
+    from ipd_drake.domains.handover.synthetic import generate_handover_demonstrations
     from ipd_drake.domains.planar.synthetic import generate_planar_demonstrations
     from ipd_drake.domains.pouring.synthetic import generate_pouring_demonstrations
     from ipd_drake.lfd.demonstrations import demonstration_to_dict
@@ -114,9 +116,11 @@ def good(tmp_path_factory) -> Good:
     _write_json(biased_dir / "demo_0.json", _sawyer_records(biased[0]))
     store = root / "store"
     assert _run_quietly([*STORE_ARGS, "--seed", "3", "--out", str(store)]) == 0
+    handover = generate_handover_demonstrations(1, rng=np.random.default_rng(0))
     return Good(root, _planar_records(planar[0]), _sawyer_records(pouring[0]),
                 _sawyer_records(biased[0]), demonstration_to_dict(planar[0]),
-                demonstration_to_dict(pouring[0]), planar_dir.parent, pouring_dir.parent,
+                demonstration_to_dict(pouring[0]), demonstration_to_dict(handover[0]),
+                planar_dir.parent, pouring_dir.parent,
                 biased_dir.parent, store)
 
 
@@ -197,6 +201,8 @@ def _unchanged(store: Path) -> Callable[[], None]:
 
 PLANAR_EVAL = ["evaluate", "planar", "--trials", "1", "--sampling", "biased", "--ip-method",
                "OO", "--workers", "0"]
+HANDOVER_EVAL = ["evaluate", "handover", "--trials", "1", "--sampling", "biased", "--ip-method",
+                 "OO", "--workers", "0"]
 POURING_EVAL = ["evaluate", "pouring", "--trials", "1", "--sampling", "biased", "--ip-method",
                 "OO", "--obstacle", "no", "--workers", "0"]
 
@@ -415,6 +421,11 @@ def _a_file(e) -> Path:
 @case("paths", "evaluate-out-is-a-file")
 def _(e):
     return Run([*PLANAR_EVAL, "--out", _a_file(e)], ["--out", "a_file"])
+
+
+@case("paths", "demo-handover-out-is-a-file")
+def _(e):
+    return Run(["demo", "handover", "--out", _a_file(e)], ["--out", "a_file"])
 
 
 @case("paths", "evaluate-out-under-a-file")
@@ -873,6 +884,31 @@ def _(e):
     return Run([*POURING_EVAL, "--demos", path, "--out", e.out], [str(path), "3 coordinates"])
 
 
+@case("validation", "seven-coordinates-evaluate-handover")
+def _(e):
+    data = _copy(e.good.own_handover)
+    data["configurations"] = [q[:7] for q in data["configurations"]]
+    data["configuration_names"], data["coordinate_groups"] = [], {}
+    path = e.demos(data)
+    return Run([*HANDOVER_EVAL, "--demos", path, "--out", e.out], [str(path), "7 coordinates"])
+
+
+@case("validation", "unknown-id-evaluate-handover")
+def _(e):
+    data = _copy(e.good.own_handover)
+    data["active_constraints"][5] = [1, 9]
+    path = e.demos(data)
+    return Run([*HANDOVER_EVAL, "--demos", path, "--out", e.out], [str(path), "[9]"])
+
+
+@case("validation", "unknown-id-inspect-handover")
+def _(e):
+    data = _copy(e.good.own_handover)
+    data["active_constraints"][5] = [4]
+    path = e.demos(data)
+    return Run(["demos", "inspect", path, "--domain", "handover"], [str(path), "[4]"])
+
+
 @case("validation", "six-joints-sawyer-published")
 def _(e):
     records = _copy(e.good.pouring)
@@ -921,6 +957,14 @@ def _(e):
         r["applied_constraints"] = []
     path = e.demos(records)
     return Run(["demo", "pouring", "--demos", path, "--out", e.out], [str(path), "no tick"])
+
+
+@case("meaningless", "no-annotation-demo-handover")
+def _(e):
+    data = _copy(e.good.own_handover)
+    data["active_constraints"] = [[] for _ in data["active_constraints"]]
+    path = e.demos(data)
+    return Run(["demo", "handover", "--demos", path, "--out", e.out], [str(path), "no tick"])
 
 
 @case("meaningless", "no-annotation-own-format")
@@ -1242,6 +1286,11 @@ def _(e):
 @case("flags", "port-above-65535")
 def _(e):
     return Run(["demo", "pouring", "--port", "70000", "--out", e.out], ["--port", "65535"])
+
+
+@case("flags", "port-above-65535-handover")
+def _(e):
+    return Run(["demo", "handover", "--port", "65536", "--out", e.out], ["--port", "65535"])
 
 
 @case("flags", "port-in-use")

@@ -14,7 +14,7 @@ from ipd_drake.cli.common import (
     demo_config,
     dump_config_if_asked,
     evaluation_config,
-    positive_int,
+    port_number,
     run_batch_command,
     run_record_command,
 )
@@ -30,6 +30,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     out = output_folder(args.out, flag="--out")
     config = demo_config(args, HandoverEvaluationConfig)
+    meshcat = make_meshcat(args.port)  # a port in use fails at once, not after planning
     run = run_handover_demo(config, method=args.ip_method, sampling=args.sampling,
                             seed=args.seed)
     scores, plan = run.scores, run.plan
@@ -57,7 +58,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)"
               f"   cup jump at a hand-over: {100 * scores['cup_jump_m']:.1f} cm")
     print(f"planning time: {scores['planning_time_s']:.2f} s")
-    meshcat = make_meshcat(args.port)
     if plan.success:
         show_handover_run(meshcat, run)
         html = export_static_html(meshcat, out / "handover_replay.html")
@@ -103,7 +103,7 @@ def register(groups: dict) -> None:
                     "replay of both arms, the base and the cup")
     p.add_argument("--meshcat", action="store_true",
                    help="also serve the scene live on localhost until Ctrl-C")
-    p.add_argument("--port", type=positive_int, default=None,
+    p.add_argument("--port", type=port_number, default=None,
                    help="Meshcat's port (default: the first free one from 7000)")
     add_demo_arguments(p, defaults, out="out/demo_handover", out_help="the replay")
     e = add_command(groups["evaluate"], "handover", cmd_evaluate,
