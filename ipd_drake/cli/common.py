@@ -333,6 +333,47 @@ def dump_config_if_asked(args: argparse.Namespace, config) -> bool:
     return True
 
 
+def run_evaluate_command(args: argparse.Namespace, schema, *, load_participants, build_task,
+                         domain: str, report_spec, desc: str) -> int:
+    """An ``evaluate DOMAIN`` command: the config (file, then flags), the demonstrations, the
+    batch in ``config.out``, the report (printed).
+
+    Args:
+        args: the parsed flags (of :func:`add_evaluate_arguments`).
+        schema: the domain's evaluation config type.
+        load_participants: config -> {participant: demonstrations}.
+        build_task: (config, demonstrations by participant) -> (batch task, trial keys).
+        domain, report_spec: the report section of the domain's rows.
+        desc: the progress bar's label.
+    """
+    from ipd_drake.atomic import output_folder
+
+    config = evaluation_config(args, schema)
+    if dump_config_if_asked(args, config):
+        return 0
+    out = output_folder(config.out, flag="--out")
+    task, keys = build_task(config, load_participants(config))
+    result, code = run_batch_command(args, config, task, keys, desc=desc,
+                                     report_specs={domain: report_spec})
+    if result is not None:
+        print((out / "summary.md").read_text(encoding="utf-8"))
+    return code
+
+
+def finish_replay(args: argparse.Namespace, meshcat, *, success: bool, show, html) -> None:
+    """The end of a Sawyer ``demo``: the successful run drawn by ``show()`` and written as the
+    static page ``html``; with ``--meshcat`` the live page is served until Ctrl-C."""
+    from ipd_drake.viz.meshcat import export_static_html, serve_until_interrupted
+
+    if success:
+        show()
+        print(f"replay: {export_static_html(meshcat, html)} (opens in a browser without a "
+              "server)")
+    if args.meshcat:
+        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop", flush=True)
+        serve_until_interrupted(meshcat)
+
+
 def run_batch_command(args: argparse.Namespace, config, task, keys, *, desc: str,
                       report_specs: dict | None = None, report: bool = True):
     """Runs a batch for an ``evaluate`` command: store in ``config.out``, progress bar, report

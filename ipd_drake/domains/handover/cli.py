@@ -12,10 +12,9 @@ from ipd_drake.cli.common import (
     add_evaluate_arguments,
     add_record_arguments,
     demo_config,
-    dump_config_if_asked,
-    evaluation_config,
+    finish_replay,
     port_number,
-    run_batch_command,
+    run_evaluate_command,
     run_record_command,
 )
 from ipd_drake.domains.handover.experiment import REPORT_SPEC, HandoverEvaluationConfig
@@ -26,7 +25,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from ipd_drake.domains.handover.experiment import run_handover_demo
     from ipd_drake.domains.handover.replay import show_handover_run
     from ipd_drake.lfd.keyframes import format_sequence
-    from ipd_drake.viz.meshcat import export_static_html, make_meshcat, serve_until_interrupted
+    from ipd_drake.viz.meshcat import make_meshcat
 
     out = output_folder(args.out, flag="--out")
     config = demo_config(args, HandoverEvaluationConfig)
@@ -58,13 +57,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)"
               f"   cup jump at a hand-over: {100 * scores['cup_jump_m']:.1f} cm")
     print(f"planning time: {scores['planning_time_s']:.2f} s")
-    if plan.success:
-        show_handover_run(meshcat, run)
-        html = export_static_html(meshcat, out / "handover_replay.html")
-        print(f"replay: {html} (opens in a browser without a server)")
-    if args.meshcat:
-        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop", flush=True)
-        serve_until_interrupted(meshcat)
+    finish_replay(args, meshcat, success=plan.success, show=lambda: show_handover_run(meshcat, run),
+                  html=out / "handover_replay.html")
     return 0 if scores["success"] else EXIT_FAILURE
 
 
@@ -72,16 +66,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``evaluate handover``: the paper's Table IV conditions, trials.csv, summaries, plots."""
     from ipd_drake.domains.handover.experiment import build_task, load_handover_participants
 
-    config = evaluation_config(args, HandoverEvaluationConfig)
-    if dump_config_if_asked(args, config):
-        return 0
-    out = output_folder(config.out, flag="--out")
-    task, keys = build_task(config, load_handover_participants(config))
-    result, code = run_batch_command(args, config, task, keys, desc="hand-over trials",
-                                     report_specs={"handover": REPORT_SPEC})
-    if result is not None:
-        print((out / "summary.md").read_text(encoding="utf-8"))
-    return code
+    return run_evaluate_command(args, HandoverEvaluationConfig,
+                                load_participants=load_handover_participants,
+                                build_task=build_task, domain="handover", report_spec=REPORT_SPEC,
+                                desc="hand-over trials")
 
 
 def cmd_record(args: argparse.Namespace) -> int:

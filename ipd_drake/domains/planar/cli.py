@@ -12,9 +12,7 @@ from ipd_drake.cli.common import (
     add_evaluate_arguments,
     add_record_arguments,
     demo_config,
-    dump_config_if_asked,
-    evaluation_config,
-    run_batch_command,
+    run_evaluate_command,
     run_record_command,
 )
 from ipd_drake.domains.planar.experiment import REPORT_SPEC, PlanarEvaluationConfig
@@ -61,16 +59,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``evaluate planar``: the paper's Table II conditions, trials.csv, summaries and plots."""
     from ipd_drake.domains.planar.experiment import build_task, load_planar_participants
 
-    config = evaluation_config(args, PlanarEvaluationConfig)
-    if dump_config_if_asked(args, config):
-        return 0
-    out = output_folder(config.out, flag="--out")
-    task, keys = build_task(config, load_planar_participants(config))
-    result, code = run_batch_command(args, config, task, keys, desc="planar trials",
-                                     report_specs={"planar": REPORT_SPEC})
-    if result is not None:
-        print((out / "summary.md").read_text(encoding="utf-8"))
-    return code
+    return run_evaluate_command(args, PlanarEvaluationConfig,
+                                load_participants=load_planar_participants,
+                                build_task=build_task, domain="planar", report_spec=REPORT_SPEC,
+                                desc="planar trials")
 
 
 def cmd_record(args: argparse.Namespace) -> int:

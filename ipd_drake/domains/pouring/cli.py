@@ -12,10 +12,9 @@ from ipd_drake.cli.common import (
     add_evaluate_arguments,
     add_record_arguments,
     demo_config,
-    dump_config_if_asked,
-    evaluation_config,
+    finish_replay,
     port_number,
-    run_batch_command,
+    run_evaluate_command,
     run_record_command,
 )
 from ipd_drake.domains.pouring.experiment import REPORT_SPEC, PouringEvaluationConfig
@@ -26,7 +25,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from ipd_drake.domains.pouring.experiment import run_pouring_demo
     from ipd_drake.domains.pouring.replay import show_pouring_run
     from ipd_drake.lfd.keyframes import format_sequence
-    from ipd_drake.viz.meshcat import export_static_html, make_meshcat, serve_until_interrupted
+    from ipd_drake.viz.meshcat import make_meshcat
 
     out = output_folder(args.out, flag="--out")
     config = demo_config(args, PouringEvaluationConfig)
@@ -50,13 +49,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
               f"{scores['path_length_task_m']:.2f} m (right_hand)")
         print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)")
     print(f"planning time: {scores['planning_time_s']:.2f} s")
-    if plan.success:
-        show_pouring_run(meshcat, run)
-        html = export_static_html(meshcat, out / "pouring_replay.html")
-        print(f"replay: {html} (opens in a browser without a server)")
-    if args.meshcat:
-        print(f"Meshcat: {meshcat.web_url()} (localhost only); Ctrl-C to stop", flush=True)
-        serve_until_interrupted(meshcat)
+    finish_replay(args, meshcat, success=plan.success, show=lambda: show_pouring_run(meshcat, run),
+                  html=out / "pouring_replay.html")
     return 0 if scores["success"] else EXIT_FAILURE
 
 
@@ -64,16 +58,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     """``evaluate pouring``: the paper's Table III conditions, trials.csv, summaries, plots."""
     from ipd_drake.domains.pouring.experiment import build_task, load_pouring_participants
 
-    config = evaluation_config(args, PouringEvaluationConfig)
-    if dump_config_if_asked(args, config):
-        return 0
-    out = output_folder(config.out, flag="--out")
-    task, keys = build_task(config, load_pouring_participants(config))
-    result, code = run_batch_command(args, config, task, keys, desc="pouring trials",
-                                     report_specs={"pouring": REPORT_SPEC})
-    if result is not None:
-        print((out / "summary.md").read_text(encoding="utf-8"))
-    return code
+    return run_evaluate_command(args, PouringEvaluationConfig,
+                                load_participants=load_pouring_participants,
+                                build_task=build_task, domain="pouring", report_spec=REPORT_SPEC,
+                                desc="pouring trials")
 
 
 def cmd_record(args: argparse.Namespace) -> int:
