@@ -37,3 +37,46 @@ def misleading_flags(num_demos: int, share: float) -> list[bool]:
     """
     count = misleading_count(num_demos, share)
     return [k < count for k in range(num_demos)]
+
+
+def generate_seeded(num_demos: int, *, rng, misleading_share: float, make_setup, generate_one,
+                    what: str, noise_level: float) -> list:
+    """Demonstrations of a synthetic demonstrator, each from its own child seed.
+
+    The ``num_demos`` child seeds are drawn from ``rng`` up front, so a demonstration does not
+    depend on how many draws the ones before it needed; the first
+    :func:`misleading_count` of them mislead (:func:`misleading_flags`).
+
+    Args:
+        num_demos: how many (an integer >= 0).
+        rng: a numpy Generator, the only source of randomness.
+        misleading_share: share of misleading demonstrations, in [0, 1].
+        make_setup: () -> what every demonstration shares (built only when num_demos > 0).
+        generate_one: (rng, setup, misleading, metadata) -> one demonstration.
+        what, noise_level: for the log line ("pouring", 1.0).
+
+    Raises:
+        ValueError: ``num_demos`` is not an integer >= 0.
+        TypeError: ``rng`` is not a numpy Generator.
+    """
+    import logging
+
+    import numpy as np
+
+    if isinstance(num_demos, bool) or not isinstance(num_demos, (int, np.integer)) \
+            or num_demos < 0:
+        raise ValueError(f"num_demos must be an integer >= 0, got {num_demos!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    seeds = rng.integers(0, 2**63 - 1, size=int(num_demos), dtype=np.int64)
+    if num_demos == 0:
+        return []
+    setup = make_setup()
+    flags = misleading_flags(int(num_demos), misleading_share)
+    demos = [generate_one(np.random.default_rng(int(seed)), setup, flags[index],
+                          {"demo_index": index, "demo_seed": int(seed)})
+             for index, seed in enumerate(seeds)]
+    logging.getLogger(__name__).info(
+        f"generated {len(demos)} synthetic {what} demonstration(s) at noise {noise_level:g}, "
+        f"{sum(d.num_ticks for d in demos)} ticks in all")
+    return demos

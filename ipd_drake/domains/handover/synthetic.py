@@ -106,7 +106,7 @@ from ipd_drake.domains.handover.scene import (
     group_mask,
 )
 from ipd_drake.lfd.demonstrations import Demonstration
-from ipd_drake.lfd.synthetic import misleading_flags
+from ipd_drake.lfd.synthetic import generate_seeded
 from ipd_drake.manifolds.constraints import (
     MovingCoordinatesConstraint,
     ProjectionOptions,
@@ -340,26 +340,15 @@ def generate_handover_demonstrations(num_demos: int, *, rng: np.random.Generator
         ValueError: invalid options or ``num_demos``.
         RuntimeError: a demonstration failed ``options.max_attempts`` times.
     """
-    if isinstance(num_demos, bool) or not isinstance(num_demos, (int, np.integer)) \
-            or num_demos < 0:
-        raise ValueError(f"num_demos must be an integer >= 0, got {num_demos!r}")
-    if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
     options = options or HandoverDemonstratorOptions()
     options.validate()
-    seeds = rng.integers(0, 2**63 - 1, size=int(num_demos), dtype=np.int64)
-    if num_demos == 0:
-        return []
-    setup = setup or HandoverDemonstrationSetup()
-    flags = misleading_flags(int(num_demos), options.misleading_share)
-    demos = [generate_handover_demonstration(
-        rng=np.random.default_rng(int(seed)), options=options, participant=participant,
-        setup=setup, misleading=flags[index],
-        metadata={"demo_index": index, "demo_seed": int(seed)})
-        for index, seed in enumerate(seeds)]
-    _logger.info(f"generated {len(demos)} synthetic hand-over demonstration(s) at noise "
-                 f"{options.noise_level:g}, {sum(d.num_ticks for d in demos)} ticks in all")
-    return demos
+    return generate_seeded(
+        num_demos, rng=rng, misleading_share=options.misleading_share,
+        make_setup=lambda: setup or HandoverDemonstrationSetup(),
+        generate_one=lambda r, shared, misleading, metadata:
+        generate_handover_demonstration(rng=r, options=options, participant=participant,
+                                     setup=shared, misleading=misleading, metadata=metadata),
+        what="hand-over", noise_level=options.noise_level)
 
 
 def generate_handover_demonstration(*, rng: np.random.Generator,
