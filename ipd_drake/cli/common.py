@@ -88,6 +88,12 @@ def positive_int_at_most(highest: int) -> Callable[[str], int]:
     return parse
 
 
+def say(*parts, **kwargs) -> None:
+    """What a command shows the person at the terminal (``print``'s arguments): the domains'
+    command modules write through it, the rest of the package logs."""
+    print(*parts, **kwargs)
+
+
 def port_number(text: str) -> int:
     """An argparse type: a TCP port in [0, 65535] (0: any free port)."""
     value = non_negative_int(text)

@@ -12,6 +12,7 @@ from ipd_drake.cli.common import (
     positive_float,
     positive_int,
     positive_int_at_most,
+    say,
 )
 
 
@@ -40,19 +41,19 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
             bias_fractions=args.bias, seed=args.seed, repeats=args.repeats, options=options,
             progress=bar.update)
     source = args.demos or f"synthetic (seed {args.seed})"
-    print(f"demonstrations: {len(result.demos)} from {source}; projection {args.projection}: "
+    say(f"demonstrations: {len(result.demos)} from {source}; projection {args.projection}: "
           f"tolerance {options.tolerance:g}, at most {options.max_iterations} iterations, "
           f"damping {options.damping:g}, step {options.step_fraction:g} x, <= "
           f"{options.max_step_rad:g} rad, travel <= {options.max_travel_rad:g} rad; collision "
           f"checks " + (f"on (candidates checked first: {options.candidate_check})"
                         if options.check_collisions else "off"))
-    print(study.format_table(result.table))
+    say(study.format_table(result.table))
     ratios = study.speedup_ratios(result.table)
     for f in (0.2, 1.0):
         match = [r for g, r in ratios.items() if abs(g - f) < 1e-9]
         if match:
-            print(f"speed-up 0 % -> {100 * f:.0f} % bias: {match[0]:.2f}x")
-    print(f"wrote {result.csv}, {result.png}")
+            say(f"speed-up 0 % -> {100 * f:.0f} % bias: {match[0]:.2f}x")
+    say(f"wrote {result.csv}, {result.png}")
     return 0
 
 

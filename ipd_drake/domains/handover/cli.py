@@ -16,6 +16,7 @@ from ipd_drake.cli.common import (
     port_number,
     run_evaluate_command,
     run_record_command,
+    say,
 )
 from ipd_drake.domains.handover.experiment import REPORT_SPEC, HandoverEvaluationConfig
 
@@ -34,29 +35,29 @@ def cmd_demo(args: argparse.Namespace) -> int:
                             seed=args.seed)
     scores, plan = run.scores, run.plan
     source = args.demos or f"synthetic (seed {config.synthetic_base_seed()})"
-    print(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
-    print(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
+    say(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
+    say(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
     holders = run.problem.holders(run.model.constraint_sequence)
     for k, ids in enumerate(run.model.constraint_sequence):
         moving = run.problem.moving(run.model.constraint_sequence, k)
-        print(f"  segment {k} {format_sequence([ids])}: cup held by {holders[k]}, "
+        say(f"  segment {k} {format_sequence([ids])}: cup held by {holders[k]}, "
               f"{int(moving.sum())} moving coordinates")
     for ip in plan.intersection_points:
-        print(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
+        say(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
               f"{ip.violation:.3g} x tolerance, {1e3 * ip.solve_time_s:.1f} ms, base at "
               f"({ip.q[7]:.2f}, {ip.q[8]:.2f}) m")
     reason = scores["failure_reason"]
-    print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    say(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
     if plan.retries:
-        print(f"remedy: {len(plan.retries)} retries")
+        say(f"remedy: {len(plan.retries)} retries")
     if scores.get("side_a_enter"):
-        print(f"transfer A on the {scores['side_a_enter']} side of the wall's stem")
+        say(f"transfer A on the {scores['side_a_enter']} side of the wall's stem")
     if plan.success:
-        print(f"path length: {scores['path_length']:.2f} (joint space, rad and m), base "
+        say(f"path length: {scores['path_length']:.2f} (joint space, rad and m), base "
               f"{scores['path_length_base_m']:.2f} m, cup {scores['path_length_cup_m']:.2f} m")
-        print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)"
+        say(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)"
               f"   cup jump at a hand-over: {100 * scores['cup_jump_m']:.1f} cm")
-    print(f"planning time: {scores['planning_time_s']:.2f} s")
+    say(f"planning time: {scores['planning_time_s']:.2f} s")
     finish_replay(args, meshcat, success=plan.success, show=lambda: show_handover_run(meshcat, run),
                   html=out / "handover_replay.html")
     return 0 if scores["success"] else EXIT_FAILURE

@@ -14,6 +14,7 @@ from ipd_drake.cli.common import (
     demo_config,
     run_evaluate_command,
     run_record_command,
+    say,
 )
 from ipd_drake.domains.planar.experiment import REPORT_SPEC, PlanarEvaluationConfig
 
@@ -36,22 +37,22 @@ def cmd_demo(args: argparse.Namespace) -> int:
                                 f"participant {run.participant}")
     source = args.demos or (f"synthetic (noise level {config.synthetic_noise_level}, seed "
                             f"{config.synthetic_base_seed()})")
-    print(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
-    print(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
+    say(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
+    say(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
     for ip in plan.intersection_points:
-        print(f"  intersection {ip.constraint_ids}: {ip.method} {ip.piece or '-'} at "
+        say(f"  intersection {ip.constraint_ids}: {ip.method} {ip.piece or '-'} at "
               f"x={ip.q[0]:.1f} px, y={ip.q[1]:.1f} px, theta={np.degrees(ip.q[2]):.1f} deg "
               f"(violation {ip.violation:.3g} x tolerance)")
     reason = scores["failure_reason"]
-    print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    say(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
     if plan.retries:
-        print(f"remedy: {len(plan.retries)} retries")
+        say(f"remedy: {len(plan.retries)} retries")
     if plan.success:
-        print(f"path length: {scores['path_length']:.0f} px (xy); "
+        say(f"path length: {scores['path_length']:.0f} px (xy); "
               f"{scores['path_length_paper']:.0f} (paper's x, y, theta-deg convention)")
-        print(f"A2S: {scores['a2s']:.0f}   A2F: {100 * scores['a2f']:.1f} %")
-    print(f"planning time: {scores['planning_time_s']:.3f} s")
-    print(f"figure: {png}")
+        say(f"A2S: {scores['a2s']:.0f}   A2F: {100 * scores['a2f']:.1f} %")
+    say(f"planning time: {scores['planning_time_s']:.3f} s")
+    say(f"figure: {png}")
     return 0 if scores["success"] else EXIT_FAILURE
 
 

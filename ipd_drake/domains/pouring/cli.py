@@ -16,6 +16,7 @@ from ipd_drake.cli.common import (
     port_number,
     run_evaluate_command,
     run_record_command,
+    say,
 )
 from ipd_drake.domains.pouring.experiment import REPORT_SPEC, PouringEvaluationConfig
 
@@ -34,21 +35,21 @@ def cmd_demo(args: argparse.Namespace) -> int:
                            sampling=args.sampling, seed=args.seed)
     scores, plan = run.scores, run.plan
     source = args.demos or f"synthetic (seed {config.synthetic_base_seed()})"
-    print(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
-    print(f"scene: {run.problem.config.scene_url}")
-    print(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
+    say(f"demonstrations: {len(run.demos)} from {source}, participant {run.participant}")
+    say(f"scene: {run.problem.config.scene_url}")
+    say(f"constraint sequence: {format_sequence(run.model.constraint_sequence)}")
     for ip in plan.intersection_points:
-        print(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
+        say(f"  intersection {ip.constraint_ids}: {ip.method}, violation "
               f"{ip.violation:.3g} x tolerance, {1e3 * ip.solve_time_s:.1f} ms")
     reason = scores["failure_reason"]
-    print(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
+    say(f"success: {scores['success']}" + (f" ({reason})" if reason else ""))
     if plan.retries:
-        print(f"remedy: {len(plan.retries)} retries")
+        say(f"remedy: {len(plan.retries)} retries")
     if plan.success:
-        print(f"path length: {scores['path_length']:.2f} rad (joint space), "
+        say(f"path length: {scores['path_length']:.2f} rad (joint space), "
               f"{scores['path_length_task_m']:.2f} m (right_hand)")
-        print(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)")
-    print(f"planning time: {scores['planning_time_s']:.2f} s")
+        say(f"A2S: {scores['a2s']:.1f}   A2F: {100 * scores['a2f']:.2f} % (strict tolerance)")
+    say(f"planning time: {scores['planning_time_s']:.2f} s")
     finish_replay(args, meshcat, success=plan.success, show=lambda: show_pouring_run(meshcat, run),
                   html=out / "pouring_replay.html")
     return 0 if scores["success"] else EXIT_FAILURE
