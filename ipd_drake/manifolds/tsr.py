@@ -81,6 +81,24 @@ def angle_band_residual(angle: float, lower: float, upper: float) -> float:
     return 0.0
 
 
+def _angle_residuals(rows, angles) -> list[float]:
+    """:func:`angle_band_residual` of three angles against the row plans of a :class:`Tsr`
+    (None: free; else (centre, half-width)), the same numbers without the calls."""
+    out = [0.0, 0.0, 0.0]
+    for k, plan in enumerate(rows):
+        if plan is None:
+            continue
+        centre, half = plan
+        d = angles[k] - centre
+        if not -math.pi < d <= math.pi:  # wrap_angle's formula
+            d = math.pi - (math.pi - d) % _TWO_PI
+        if d > half:
+            out[k] = d - half
+        elif d < -half:
+            out[k] = d + half
+    return out
+
+
 def rpy_from_rotation_matrix(R: np.ndarray) -> tuple[float, float, float]:
     """Drake's roll-pitch-yaw (|pitch| <= pi/2) of a (3, 3) rotation matrix, in plain floats.
 
@@ -202,6 +220,17 @@ class Tsr:
         self._lo = lo.tolist()
         self._hi = hi.tolist()
         self._any_rotation_bounded = bool(self._bounded[3:].any())
+        # The inner loop's row plans (the numbers angle_band_residual computes, ahead):
+        # (row, lower, upper) of the bounded translation rows (a free row's displacement is 0
+        # whatever the value), and per angle row None (free) or (centre, half-width).
+        self._translation_rows = [(i, self._lo[i], self._hi[i]) for i in range(3)
+                                  if self._bounded[i]]
+        self._angle_rows = []
+        for k in range(3):
+            lower, upper = self._lo[3 + k], self._hi[3 + k]
+            width = upper - lower
+            self._angle_rows.append(None if width >= _FREE_ANGLE_WIDTH
+                                    else (0.5 * (lower + upper), 0.5 * width))
 
     @classmethod
     def from_xyzrpy(cls, xyzrpy_WT: Sequence[float], bounds, *,
@@ -262,13 +291,14 @@ class Tsr:
         if not self._H_EEp_is_identity:
             H = H @ self._H_EEp
         (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H.tolist()
-        lo, hi = self._lo, self._hi
         out = [0.0] * 6
-        for i, v in enumerate((x, y, z)):
-            if v > hi[i]:
-                out[i] = v - hi[i]
-            elif v < lo[i]:
-                out[i] = v - lo[i]
+        p = (x, y, z)
+        for i, lower, upper in self._translation_rows:
+            v = p[i]
+            if v > upper:
+                out[i] = v - upper
+            elif v < lower:
+                out[i] = v - lower
         rpy = (0.0, 0.0, 0.0)
         if self._any_rotation_bounded:
             c = math.hypot(r00, r10)
@@ -278,12 +308,11 @@ class Tsr:
             else:
                 roll, yaw = math.atan2(r21, r22), math.atan2(r10, r00)
             rpy = (roll, pitch, yaw)
-            d = [angle_band_residual(a, lo[3 + k], hi[3 + k]) for k, a in enumerate(rpy)]
+            d = _angle_residuals(self._angle_rows, rpy)
             if d[0] or d[1] or d[2]:
                 # The other representation of the same rotation may be closer to the bounds.
                 alt = (wrap_angle(roll + math.pi), math.pi - pitch, wrap_angle(yaw + math.pi))
-                d_alt = [angle_band_residual(a, lo[3 + k], hi[3 + k])
-                         for k, a in enumerate(alt)]
+                d_alt = _angle_residuals(self._angle_rows, alt)
                 if (d_alt[0] ** 2 + d_alt[1] ** 2 + d_alt[2] ** 2
                         < d[0] ** 2 + d[1] ** 2 + d[2] ** 2):
                     d, rpy = d_alt, alt

@@ -344,9 +344,13 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
                 continue
             result = project_to_tsr(q, constraint, kinematics, options=projection)
             iterations += result.iterations
+            # A projected point collides often (28 % at 0 % bias), and the checker's signed
+            # distances cost ~5x the penetration test on a colliding point: the same verdict.
             ok = (result.success and bool(np.all(result.q >= lower))
                   and bool(np.all(result.q <= upper))
-                  and (checker is None or checker.CheckConfigCollisionFree(q=result.q)))
+                  and (checker is None or not (colliding(result.q)
+                                               or not checker.CheckConfigCollisionFree(
+                                                   q=result.q))))
             if ok:
                 compliant += 1
                 compliant_from_kde += biased
