@@ -506,6 +506,112 @@ def project_unchecked(q: np.ndarray, constraint: ManifoldConstraint, *,
                             "did not converge")
 
 
+def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldConstraint, *,
+                            options: ProjectionOptions | None = None,
+                            lower: np.ndarray | None = None,
+                            upper: np.ndarray | None = None) -> list[ProjectionResult]:
+    """:func:`project_unchecked` of every start, the same results bit for bit, iterated together.
+
+    Each iteration evaluates the residuals, rate rows and frame Jacobians of every start still
+    iterating (forward kinematics one configuration at a time, the pose arithmetic stacked),
+    then takes their damped least-squares steps in a few stacked numpy operations (matmul
+    runs the same BLAS call per item as on one matrix, with the same memory layouts). It
+    needs a constraint with ``batch_rows_unchecked(qs)`` (a :class:`~ipd_drake.manifolds.pose.
+    FrameConstraint` of row-wise residuals); any other constraint is projected start by start.
+
+    Args:
+        starts: validated starts (finite float (nq,) arrays the projection may keep).
+        constraint, options, lower, upper: as for :func:`project`.
+    """
+    options = options or ProjectionOptions()
+    batch_rows = getattr(constraint, "batch_rows_unchecked", None)
+    if constraint.codim == 0 or batch_rows is None:
+        return [project_unchecked(q, constraint, options=options, lower=lower, upper=upper)
+                for q in starts]
+    tolerance = constraint.tolerance
+    tol = (options.tolerance_scale * tolerance).tolist()
+    codim = constraint.codim
+    damping = options.damping
+    max_step = options.max_step
+    step_fraction = options.step_fraction
+    max_travel = options.max_travel
+    max_iterations = options.max_iterations
+    box = lower is not None or upper is not None
+    if box:
+        lo = lower if lower is not None else -np.inf
+        hi = upper if upper is not None else np.inf
+    diagonal = np.arange(codim)
+    qs = list(starts)
+    results: list[ProjectionResult | None] = [None] * len(qs)
+    active = list(range(len(qs)))
+
+    def failed(k: int, q: np.ndarray, iterations: int, reason: str) -> None:
+        results[k] = ProjectionResult(False, q, iterations, normalized_violation(constraint, q),
+                                      reason)
+
+    for it in range(max_iterations + 1):
+        stepping, residuals, rates, jacobians = [], [], [], []
+        values, all_rates, all_jacobians = batch_rows([qs[k] for k in active])
+        for k, r, rows, J in zip(active, values, all_rates, all_jacobians, strict=True):
+            q = qs[k]
+            if all(abs(v) <= t for v, t in zip(r, tol, strict=True)):
+                results[k] = ProjectionResult(True, q, it,
+                                              float((np.abs(np.array(r)) / tolerance).max()))
+                continue
+            if it == max_iterations:
+                failed(k, q, max_iterations, "did not converge")
+                continue
+            stepping.append(k)
+            residuals.append(r)
+            rates.append(rows)
+            jacobians.append(J)
+        if not stepping:
+            break
+        m = len(stepping)
+        # The Jacobians stacked in their own layout (Drake's are column-major), so that every
+        # item of the stacked matmul is the call the single projection makes.
+        if all(J.flags.f_contiguous for J in jacobians):
+            Js = np.stack([J.T for J in jacobians]).transpose(0, 2, 1)
+        else:
+            Js = np.stack(jacobians)
+        Jw = np.array(rates).reshape(m, codim, 6) @ Js
+        A = Jw @ Jw.transpose(0, 2, 1)
+        A[:, diagonal, diagonal] += damping
+        R = np.array(residuals)
+        Y = np.array([_solve(A[i], R[i]) for i in range(m)])
+        DQ = -(Jw.transpose(0, 2, 1) @ Y[:, :, None])[:, :, 0]
+        if step_fraction != 1.0:
+            DQ *= step_fraction
+        still = []
+        for i, k in enumerate(stepping):
+            q = qs[k]
+            dq = DQ[i]
+            norm = math.sqrt(dq.dot(dq))
+            if not math.isfinite(norm):
+                failed(k, q, it + 1, "non-finite step")
+                continue
+            if norm > max_step:
+                dq *= max_step / norm
+            q = q + dq
+            if box:
+                if options.reject_outside_box and ((q < lo).any() or (q > hi).any()):
+                    failed(k, q, it + 1, "left the box (joint limits)")
+                    continue
+                q = clip_ufunc(q, lo, hi)
+            if max_travel < np.inf:
+                d = q - starts[k]
+                if math.sqrt(d.dot(d)) > max_travel:
+                    failed(k, q, it + 1, "moved farther than max_travel")
+                    continue
+            if norm < 1e-14:
+                failed(k, q, max_iterations, "did not converge")
+                continue
+            qs[k] = q
+            still.append(k)
+        active = still
+    return results
+
+
 def _solve(A: np.ndarray, r: np.ndarray) -> np.ndarray:
     """A^-1 r by LAPACK's dgesv (what ``np.linalg.solve`` calls, bit for bit, without its
     Python checks); least squares when A is singular."""

@@ -47,7 +47,9 @@ import numpy as np
 from ipd_drake.manifolds.constraints import (
     ProjectionOptions,
     ProjectionResult,
+    clip_ufunc,
     project,
+    project_batch_unchecked,
     wrap_angle,
 )
 from ipd_drake.manifolds.tsr import DIMENSION_NAMES, Tsr, TsrSet
@@ -164,6 +166,17 @@ class TsrResidual:
         """The rate matrix of :meth:`value_and_rate` as rows of floats."""
         out, _, rpy = self._lists(X_WE_matrix)
         return self.tsr.rate_rows(out, rpy, X_WE_matrix, self.rows)
+
+    def batch_rows(self, X_WE_matrices: np.ndarray) -> list[tuple[list[float], list[list[float]]]]:
+        """(:meth:`value_rows`, :meth:`rate_rows`) of every pose of a (B, 4, 4) stack, the
+        same numbers, the pose products stacked (:meth:`~ipd_drake.manifolds.tsr.Tsr.
+        displacement_lists_batch`)."""
+        rows, tsr = self.rows, self.tsr
+        out = []
+        for M, (d, _, rpy) in zip(X_WE_matrices, tsr.displacement_lists_batch(X_WE_matrices),
+                                  strict=True):
+            out.append(([d[i] for i in rows], tsr.rate_rows(d, rpy, M, rows)))
+        return out
 
     # band form: the displacement coordinates of the bounded rows, within the TSR's bounds
     @property
@@ -471,6 +484,8 @@ class FrameConstraint:
                 F, q, measured_in=A))
         self._rows_fast = all(hasattr(r, "value_rows") and hasattr(r, "rate_rows")
                               for r in residuals)
+        if not self._rows_fast:  # the batched projection then goes start by start
+            self.batch_rows_unchecked = None
 
     @property
     def ambient_dim(self) -> int:
@@ -536,6 +551,39 @@ class FrameConstraint:
         else:
             rate = np.vstack([r.value_and_rate(M)[1] for r in self.residuals])
         return rate @ J
+
+    def batch_rows_unchecked(self, qs: Sequence[np.ndarray]
+                             ) -> tuple[list[list[float]], list[list[list[float]]],
+                                        list[np.ndarray]]:
+        """The factors of :meth:`value_unchecked` and :meth:`jacobian_unchecked` at every q of
+        ``qs`` (validated): the residual rows (codim floats), the rate rows (codim lists of 6
+        floats) and J_AF (6, nq), so that ``np.array(rows)`` is the value and
+        ``np.array(rates).reshape(codim, 6) @ J`` the Jacobian, bit for bit (the batched
+        projection's, see :func:`~ipd_drake.manifolds.constraints.project_batch_unchecked`).
+        Forward kinematics runs once per q for both; the residuals' pose arithmetic is stacked
+        where they offer ``batch_rows`` (a :class:`TsrResidual`)."""
+        pose, jacobian, frame, measured_in = (self._pose_matrix, self._jacobian_matrix,
+                                              self.frame, self.measured_in)
+        poses, jacobians = [], []
+        for q in qs:
+            poses.append(pose(frame, measured_in, q))
+            jacobians.append(jacobian(frame, measured_in, q))
+        self._key = None  # the kinematics moved on from the cached pose
+        # The poses stacked in their own layout (Drake's are column-major): every item of a
+        # stacked matmul is then the call one pose makes.
+        stacked = (np.stack([M.T for M in poses]).transpose(0, 2, 1)
+                   if all(M.flags.f_contiguous for M in poses) else None)
+        values = [[] for _ in qs]
+        rates = [[] for _ in qs]
+        for r in self.residuals:
+            if stacked is not None and hasattr(r, "batch_rows"):
+                pairs = r.batch_rows(stacked)
+            else:
+                pairs = [(r.value_rows(M), r.rate_rows(M)) for M in poses]
+            for i, (v, d) in enumerate(pairs):
+                values[i] += v
+                rates[i] += d
+        return values, rates, jacobians
 
     def value_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Both at once (one residual evaluation)."""
@@ -614,6 +662,22 @@ class TsrConstraint(FrameConstraint):
                          name=name or "+".join(t.name for t in tsrs if t.name))
         if self.codim == 0:
             _logger.warning(f"{self!r}: every row of the TSR(s) is free (codim 0)")
+
+
+def project_batch_to_tsr(starts, constraint, kinematics, *,
+                         options: ProjectionOptions | None = None) -> list[ProjectionResult]:
+    """:func:`project_to_tsr` of every row of ``starts`` (M, nq), the same results bit for bit,
+    iterated together (:func:`ipd_drake.manifolds.constraints.project_batch_unchecked`)."""
+    lower, upper = kinematics.lower, kinematics.upper
+    nq = constraint.ambient_dim
+    prepared = []
+    for q0 in starts:
+        q = clip_ufunc(kinematics.validate(q0), lower, upper)
+        if q.shape != (nq,):
+            raise ValueError(f"q0 must have shape ({nq},), got {q.shape}")
+        prepared.append(q)
+    return project_batch_unchecked(prepared, constraint, options=options, lower=lower,
+                                   upper=upper)
 
 
 def project_to_tsr(q0: np.ndarray, constraint, kinematics, *,

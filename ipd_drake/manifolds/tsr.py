@@ -290,7 +290,20 @@ class Tsr:
         H = self._H_TW @ X_WE_matrix
         if not self._H_EEp_is_identity:
             H = H @ self._H_EEp
-        (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H.tolist()
+        return self._displacement_from_rows(H.tolist())
+
+    def displacement_lists_batch(self, X_WE_matrices: np.ndarray) -> list[tuple]:
+        """:meth:`displacement_lists` of every pose of a (B, 4, 4) stack: the same numbers
+        (the two pose products are one stacked matmul each, the same BLAS call per item when
+        the items have the layout of one pose, e.g. Drake's column-major matrices)."""
+        H = self._H_TW @ X_WE_matrices
+        if not self._H_EEp_is_identity:
+            H = H @ self._H_EEp
+        return [self._displacement_from_rows(rows) for rows in H.tolist()]
+
+    def _displacement_from_rows(self, H_rows: list) -> tuple:
+        # The scalar core of displacement_lists, from the rows of X_TE' (nested lists).
+        (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H_rows
         out = [0.0] * 6
         p = (x, y, z)
         for i, lower, upper in self._translation_rows:

@@ -75,7 +75,7 @@ from ipd_drake.lfd.importers import load_demonstrations
 from ipd_drake.lfd.keyframes import ConfigurationKde
 from ipd_drake.lfd.samplers import BiasedSampler, IdentityFeatureMap, UniformJointSampler
 from ipd_drake.manifolds.constraints import ProjectionOptions
-from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
+from ipd_drake.manifolds.pose import TsrConstraint, project_batch_to_tsr, project_to_tsr
 from ipd_drake.robots.sawyer import SawyerKinematics
 from ipd_drake.robots.scenes import penetration_prefilter
 
@@ -332,17 +332,24 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
     t0 = time.perf_counter()
     while compliant < points:
         Q, from_kde = sampler.sample_with_sources(rng, int(options.batch_size))
+        biased_flags = from_kde.tolist()
+        # The batch's candidate checks, then its projections together (the same results as
+        # one at a time; only the batch that reaches the N-th point does work past it).
+        passed = [not ((check_kde if biased else check_uniform)
+                       and (colliding(q) or not checker.CheckConfigCollisionFree(q=q)))
+                  for q, biased in zip(Q, biased_flags, strict=True)]
+        projected = iter(project_batch_to_tsr([q for q, ok in zip(Q, passed, strict=True) if ok],
+                                              constraint, kinematics, options=projection))
         before = compliant
-        for q, biased in zip(Q, from_kde.tolist(), strict=True):
+        for biased, ok in zip(biased_flags, passed, strict=True):
             candidates += 1
             kde_candidates += biased
-            if (check_kde if biased else check_uniform) \
-                    and (colliding(q) or not checker.CheckConfigCollisionFree(q=q)):
+            if not ok:
                 if candidates >= max_candidates:
                     capped = True
                     break
                 continue
-            result = project_to_tsr(q, constraint, kinematics, options=projection)
+            result = next(projected)
             iterations += result.iterations
             # A projected point collides often (28 % at 0 % bias), and the checker's signed
             # distances cost ~5x the penetration test on a colliding point: the same verdict.
