@@ -554,7 +554,10 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
         values, all_rates, all_jacobians = batch_rows([qs[k] for k in active])
         for k, r, rows, J in zip(active, values, all_rates, all_jacobians, strict=True):
             q = qs[k]
-            if all(abs(v) <= t for v, t in zip(r, tol, strict=True)):
+            for v, t in zip(r, tol):  # (np.abs(r) <= tol).all(), in floats
+                if not abs(v) <= t:
+                    break
+            else:
                 results[k] = ProjectionResult(True, q, it,
                                               float((np.abs(np.array(r)) / tolerance).max()))
                 continue
@@ -578,26 +581,34 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
         A = Jw @ Jw.transpose(0, 2, 1)
         A[:, diagonal, diagonal] += damping
         R = np.array(residuals)
-        Y = np.array([_solve(A[i], R[i]) for i in range(m)])
+        try:  # LAPACK's dgesv per item, as _solve calls it (the same numbers)
+            Y = np.linalg.solve(A, R[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:  # a singular item: least squares for it, as _solve
+            Y = np.array([_solve(A[i], R[i]) for i in range(m)])
         DQ = -(Jw.transpose(0, 2, 1) @ Y[:, :, None])[:, :, 0]
         if step_fraction != 1.0:
             DQ *= step_fraction
-        still = []
-        for i, k in enumerate(stepping):
-            q = qs[k]
-            dq = DQ[i]
+        norms = []
+        for dq in DQ:
             norm = math.sqrt(dq.dot(dq))
-            if not math.isfinite(norm):
-                failed(k, q, it + 1, "non-finite step")
-                continue
             if norm > max_step:
                 dq *= max_step / norm
-            q = q + dq
-            if box:
-                if options.reject_outside_box and ((q < lo).any() or (q > hi).any()):
-                    failed(k, q, it + 1, "left the box (joint limits)")
-                    continue
-                q = clip_ufunc(q, lo, hi)
+            norms.append(norm)
+        Q = np.array([qs[k] for k in stepping]) + DQ  # row by row q + dq
+        outside = ((Q < lo).any(axis=1) | (Q > hi).any(axis=1) if box and
+                   options.reject_outside_box else None)
+        if box:
+            Q = clip_ufunc(Q, lo, hi)
+        still = []
+        for i, k in enumerate(stepping):
+            norm = norms[i]
+            if not math.isfinite(norm):
+                failed(k, qs[k], it + 1, "non-finite step")
+                continue
+            if outside is not None and outside[i]:
+                failed(k, qs[k] + DQ[i], it + 1, "left the box (joint limits)")
+                continue
+            q = Q[i]
             if max_travel < np.inf:
                 d = q - starts[k]
                 if math.sqrt(d.dot(d)) > max_travel:

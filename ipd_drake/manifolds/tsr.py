@@ -387,11 +387,12 @@ class Tsr:
                     if abs(cp) < _GIMBAL_COS:  # gimbal lock: keep the rates finite
                         cp = math.copysign(_GIMBAL_COS, cp)
                     sy, cy = math.sin(yaw), math.cos(yaw)
-                    N = ((cy / cp, sy / cp, 0.0), (-sy, cy, 0.0),
-                         (cy * sp / cp, sy * sp / cp, 1.0))
-                    rot_rows = [[n[0] * R[0][j] + n[1] * R[1][j] + n[2] * R[2][j]
-                                 for j in range(3)] + [0.0, 0.0, 0.0] for n in N]
-                out.append(rot_rows[i - 3])
+                    rot_rows = ((cy / cp, sy / cp, 0.0), (-sy, cy, 0.0),
+                                (cy * sp / cp, sy * sp / cp, 1.0))  # N, made rows on demand
+                n0, n1, n2 = rot_rows[i - 3]
+                (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = R
+                out.append([n0 * a0 + n1 * b0 + n2 * c0, n0 * a1 + n1 * b1 + n2 * c1,
+                            n0 * a2 + n1 * b2 + n2 * c2, 0.0, 0.0, 0.0])
         return out
 
     def displacement(self, X_WE: RigidTransform) -> np.ndarray:
