@@ -45,6 +45,8 @@ except ImportError:  # numpy < 2
         clip_ufunc = np.clip
 
 _TWO_PI = 2.0 * math.pi
+#: ``x.all()`` of a bool array without the method's Python wrapper, for inner loops.
+_all = np.logical_and.reduce
 
 
 def wrap_angle(a):
@@ -162,8 +164,11 @@ def normalized_violations(constraint: ManifoldConstraint, Q: np.ndarray) -> np.n
         return np.zeros(len(Q))
     if not np.isfinite(Q).all():
         raise ValueError("Q has a NaN or infinite value")
-    value = unchecked_functions(constraint)[0]
     tolerance = constraint.tolerance
+    values = getattr(constraint, "values_unchecked", None)
+    if values is not None:  # the constraint's batch of the same values
+        return (np.abs(values(Q)) / tolerance).max(axis=1) if len(Q) else np.zeros(0)
+    value = unchecked_functions(constraint)[0]
     return np.array([float(np.max(np.abs(value(q)) / tolerance)) for q in Q])
 
 
@@ -466,7 +471,7 @@ def project_unchecked(q: np.ndarray, constraint: ManifoldConstraint, *,
         hi = upper if upper is not None else np.inf
     for it in range(max_iterations + 1):
         r = value(q)
-        if (np.abs(r) <= tol).all():
+        if _all(np.abs(r) <= tol):
             return ProjectionResult(True, q, it, float((np.abs(r) / tolerance).max()))
         if it == max_iterations:
             break

@@ -63,6 +63,13 @@ class PlanarProblem(SetProblem):
     def is_valid(self, q: np.ndarray) -> bool:
         return self.domain.in_bounds(q)
 
+    def are_valid(self, Q: np.ndarray) -> np.ndarray:
+        """(M,) :meth:`is_valid` of every row of Q (M, 3), in one batch (the re-validation's)."""
+        Q = np.asarray(Q, dtype=float)
+        lower, upper = self.domain.lower, self.domain.upper
+        return ((lower[0] <= Q[:, 0]) & (Q[:, 0] <= upper[0])
+                & (lower[1] <= Q[:, 1]) & (Q[:, 1] <= upper[1]))
+
     def is_edge_valid(self, q1: np.ndarray, q2: np.ndarray) -> bool:
         return True  # no obstacles in Domain II; both ends are checked by is_valid
 

@@ -70,6 +70,13 @@ class PlanarDomainConfig:
     goal_tolerance_px: float = 50.0
 
 
+_PI = math.pi
+_NEG_PI = -math.pi
+_TWO_PI = 2.0 * math.pi
+#: ``x.all()`` for a bool array without the method's Python wrapper (inner loops).
+_all = np.logical_and.reduce
+
+
 class SegmentConstraint:
     """An axis-aligned line segment in xy: coordinate ``axis`` fixed, the other in a band.
 
@@ -93,13 +100,21 @@ class SegmentConstraint:
         return self._tol
 
     def value(self, q: np.ndarray) -> np.ndarray:
+        g, lo, hi = float(q[self.other]), self.lo, self.hi  # band_residual, inline
         return np.array([q[self.axis] - self.value_px,
-                         band_residual(q[self.other], self.lo, self.hi)])
+                         g - hi if g > hi else (g - lo if g < lo else 0.0)])
+
+    def values_unchecked(self, Q: np.ndarray) -> np.ndarray:
+        """(M, 2) :meth:`value` of every row of a finite (M, 3) array, the same numbers."""
+        g, lo, hi = Q[:, self.other], self.lo, self.hi
+        band = np.where(g > hi, g - hi, np.where(g < lo, g - lo, 0.0))
+        return np.column_stack([Q[:, self.axis] - self.value_px, band])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         J = np.zeros((2, 3))
         J[0, self.axis] = 1.0
-        J[1, self.other] = band_slope(q[self.other], self.lo, self.hi)
+        g = q[self.other]  # band_slope, inline
+        J[1, self.other] = 1.0 if (g < self.lo or g > self.hi) else 0.0
         return J
 
     def __repr__(self) -> str:
@@ -111,6 +126,7 @@ class HeadingConstraint:
 
     def __init__(self, target_xy: Sequence[float], tolerance_rad: float):
         self.target = np.asarray(target_xy, dtype=float)
+        self.target_x, self.target_y = (float(v) for v in self.target)
         self._tol = np.array([float(tolerance_rad)])
 
     ambient_dim = 3
@@ -127,10 +143,14 @@ class HeadingConstraint:
         return np.array([wrap_angle(float(q[2]) - self.heading(q[0], q[1]))])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
-        u = self.target[0] - q[0]
-        v = self.target[1] - q[1]
+        return np.array([self.jacobian_row(q)])
+
+    def jacobian_row(self, q: np.ndarray) -> list[float]:
+        """The row of :meth:`jacobian` as floats."""
+        u = self.target_x - float(q[0])
+        v = self.target_y - float(q[1])
         r2 = u * u + v * v
-        return np.array([[-v / r2, u / r2, 1.0]])
+        return [-v / r2, u / r2, 1.0]
 
 
 class DisjointSegmentsConstraint:
@@ -144,6 +164,7 @@ class DisjointSegmentsConstraint:
     def __init__(self, y_values: Sequence[float], x_range: Sequence[float], tolerance_px: float,
                  heading: HeadingConstraint | None):
         self.y_values = np.asarray(sorted(float(v) for v in y_values))
+        self._y_list = self.y_values.tolist()
         self.lo, self.hi = float(min(x_range)), float(max(x_range))
         self.heading_constraint = heading
         self._tol = np.concatenate([np.full(2, float(tolerance_px)),
@@ -160,21 +181,48 @@ class DisjointSegmentsConstraint:
         return self._tol
 
     def nearest_piece(self, q: np.ndarray) -> int:
-        return int(np.argmin(np.abs(self.y_values - q[1])))
+        # np.argmin(np.abs(y_values - y)) in floats: the first of the nearest pieces
+        y = float(q[1])
+        gaps = [abs(v - y) for v in self._y_list]
+        return gaps.index(min(gaps))
 
     def value(self, q: np.ndarray) -> np.ndarray:
-        y_piece = self.y_values[self.nearest_piece(q)]
-        r = [q[1] - y_piece, band_residual(q[0], self.lo, self.hi)]
-        if self.heading_constraint is not None:
-            r.append(self.heading_constraint.value(q)[0])
-        return np.array(r, dtype=float)
+        x, y = float(q[0]), float(q[1])
+        gaps = [abs(v - y) for v in self._y_list]
+        y_piece = self._y_list[gaps.index(min(gaps))]
+        lo, hi = self.lo, self.hi  # band_residual, inline
+        r = [y - y_piece, x - hi if x > hi else (x - lo if x < lo else 0.0)]
+        h = self.heading_constraint
+        if h is not None:
+            a = float(q[2]) - math.atan2(h.target_y - y, h.target_x - x)
+            r.append(a if -math.pi < a <= math.pi else math.pi - (math.pi - a) % _TWO_PI)
+        return np.array(r)
+
+    def values_unchecked(self, Q: np.ndarray) -> np.ndarray:
+        """(M, codim) :meth:`value` of every row of a finite (M, 3) array, the same numbers
+        (the heading's atan2 row by row: numpy's vectorised atan2 rounds differently)."""
+        x, y = Q[:, 0], Q[:, 1]
+        piece = np.argmin(np.abs(self.y_values[None, :] - y[:, None]), axis=1)
+        lo, hi = self.lo, self.hi
+        columns = [y - self.y_values[piece],
+                   np.where(x > hi, x - hi, np.where(x < lo, x - lo, 0.0))]
+        h = self.heading_constraint
+        if h is not None:
+            tx, ty, pi = h.target_x, h.target_y, math.pi
+            heading = []
+            for xi, yi, ti in Q.tolist():
+                a = ti - math.atan2(ty - yi, tx - xi)
+                heading.append(a if -pi < a <= pi else pi - (pi - a) % _TWO_PI)
+            columns.append(np.array(heading))
+        return np.column_stack(columns)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         J = np.zeros((self.codim, 3))
         J[0, 1] = 1.0
-        J[1, 0] = band_slope(q[0], self.lo, self.hi)
+        x = q[0]  # band_slope, inline
+        J[1, 0] = 1.0 if (x < self.lo or x > self.hi) else 0.0
         if self.heading_constraint is not None:
-            J[2] = self.heading_constraint.jacobian(q)[0]
+            J[2] = self.heading_constraint.jacobian_row(q)
         return J
 
     def __repr__(self) -> str:
@@ -278,7 +326,9 @@ class PlanarDomain:
     def wrap(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
         if q.ndim == 1:
-            q[2] = wrap_angle(float(q[2]))
+            a = float(q[2])
+            if not -_PI < a <= _PI:  # wrap_angle's scalar formula
+                q[2] = _PI - (_PI - a) % _TWO_PI
         else:
             q[..., 2] = wrap_angle(q[..., 2])
         return q
@@ -294,8 +344,14 @@ class PlanarDomain:
 
     def distance(self, q: np.ndarray, Q: np.ndarray) -> np.ndarray:
         """Distances (px) from q to each row of Q (M, 3): sqrt(dx^2 + dy^2 + (w dtheta)^2)."""
-        d = np.atleast_2d(Q) - q
-        d[:, 2] = self.theta_weight_px_per_rad * wrap_angle(d[:, 2])
+        Q = np.asanyarray(Q)
+        d = (Q if Q.ndim == 2 else np.atleast_2d(Q)) - q
+        theta = d[:, 2]
+        # wrap_angle's array path, inline (the planners call this for every nearest neighbour)
+        if not _all((theta > _NEG_PI) & (theta <= _PI)):
+            theta = np.where((theta > _NEG_PI) & (theta <= _PI), theta,
+                             _PI - np.mod(_PI - theta, _TWO_PI))
+        d[:, 2] = self.theta_weight_px_per_rad * theta
         return np.sqrt(np.einsum("ij,ij->i", d, d))
 
     def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:
