@@ -152,23 +152,22 @@ def _collision_configurations(Q: np.ndarray, times: np.ndarray, segment: np.ndar
     M = len(rows)
     chosen = []
     j = 0
-    window = 16
+    # The greedy scan in floats (the same comparisons as on the arrays: |c_k - c_j| >= step in
+    # some coordinate, or another segment), one candidate at a time: most are one or two apart.
+    C = candidates.tolist()
+    O = owner.tolist()
     while j < M:
         chosen.append(j)
         if j == M - 1:
             break
         # the next candidate not within step of candidate j: a new segment, the last sample,
         # or one step away
-        nxt, lo = -1, j + 1
-        while nxt < 0 and lo < M:
-            hi = min(M, lo + window)
-            far = ((np.abs(candidates[lo:hi] - candidates[j]).max(axis=1) >= step)
-                   | (owner[lo:hi] != owner[j]))
-            hits = np.flatnonzero(far)
-            if hits.size:
-                nxt = lo + int(hits[0])
-            lo = hi
-        j = nxt if nxt >= 0 else M - 1
+        cj, oj = C[j], O[j]
+        k = j + 1
+        while k < M and O[k] == oj and not any(abs(a - b) >= step
+                                                for a, b in zip(C[k], cj)):
+            k += 1
+        j = k if k < M else M - 1
     chosen = np.array(chosen, dtype=np.int64)
     dt = np.diff(times)
     i, p, n = rows[chosen, 0], rows[chosen, 1], rows[chosen, 2]
