@@ -167,14 +167,6 @@ def score_plan(plan: SequencePlan, problem: PlanarProblem,
 #: Resolution of the re-validation's bounds checks between samples (px; the planner's step is
 #: 10 px).
 COLLISION_STEP_PX = 1.0
-#: Toppra's grid points per bending interval of a planar segment's spline (the default, 6, is
-#: for the arms' corners). Along the green line the heading turns at every densified waypoint,
-#: so nearly every interval "bends" and a segment got ~1000 grid points (Toppra's time is
-#: linear in them: ~75 % of a trial's timing on one segment). One point per interval gave the
-#: same durations, peak speed shares and A2F on 9 OO trials of the authors' participants 1-3,
-#: in half the timing; the profile is still checked at the control rate (and slowed where it
-#: exceeds a limit) and the re-validation checks the motion as executed.
-TOPPRA_GRID_PER_KNOT = 1
 
 
 def unwrapped_segment_paths(plan: SequencePlan) -> list[np.ndarray]:
@@ -195,18 +187,14 @@ def unwrapped_segment_paths(plan: SequencePlan) -> list[np.ndarray]:
 def execute_planar_plan(plan: SequencePlan, problem: PlanarProblem,
                         options: ExecutionOptions | None = None) -> Execution:
     """The plan timed under the planar agent's limits (124 px/s, see
-    :mod:`ipd_drake.trajectories.limits`) and re-validated, the heading wrapped for the checks
-    (the validator's step :data:`COLLISION_STEP_PX`, Toppra's grid
-    :data:`TOPPRA_GRID_PER_KNOT`)."""
+    :mod:`ipd_drake.trajectories.limits`) and re-validated, the heading wrapped for the checks."""
     domain = problem.domain
     lower = [float(domain.lower[0]), float(domain.lower[1]), -math.inf]
     upper = [float(domain.upper[0]), float(domain.upper[1]), math.inf]
     paths = unwrapped_segment_paths(plan) if plan.success else None
     options = options or ExecutionOptions()
-    options = dataclasses.replace(
-        options, validation=dataclasses.replace(options.validation,
-                                                collision_step=COLLISION_STEP_PX),
-        timing=dataclasses.replace(options.timing, grid_per_knot=TOPPRA_GRID_PER_KNOT))
+    options = dataclasses.replace(options, validation=dataclasses.replace(
+        options.validation, collision_step=COLLISION_STEP_PX))
     return execute_plan(plan, problem, planar_agent_limits(lower, upper), PLANAR_ROBOTS, options,
                         paths=paths, wrap_fn=domain.wrap)
 
