@@ -124,6 +124,7 @@ STAGES = (("CBiRRT2 search", "cbirrt.py", "cbirrt"),
           ("timing (Toppra)", "toppra.py", "time_segments"),
           ("re-validation", "validate.py", "validate_trajectory"),
           ("projections", "constraints.py", "project_unchecked"),
+          ("projections (batched)", "constraints.py", "project_batch_unchecked"),
           ("collision queries (Drake)", "~", "CheckConfig"))
 
 

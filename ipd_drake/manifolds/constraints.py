@@ -559,7 +559,7 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
         values, all_rates, all_jacobians = batch_rows([qs[k] for k in active])
         for k, r, rows, J in zip(active, values, all_rates, all_jacobians, strict=True):
             q = qs[k]
-            for v, t in zip(r, tol):  # (np.abs(r) <= tol).all(), in floats
+            for v, t in zip(r, tol, strict=True):  # (np.abs(r) <= tol).all(), in floats
                 if not abs(v) <= t:
                     break
             else:

@@ -155,17 +155,17 @@ def _collision_configurations(Q: np.ndarray, times: np.ndarray, segment: np.ndar
     # The greedy scan in floats (the same comparisons as on the arrays: |c_k - c_j| >= step in
     # some coordinate, or another segment), one candidate at a time: most are one or two apart.
     C = candidates.tolist()
-    O = owner.tolist()
+    owners = owner.tolist()
     while j < M:
         chosen.append(j)
         if j == M - 1:
             break
         # the next candidate not within step of candidate j: a new segment, the last sample,
         # or one step away
-        cj, oj = C[j], O[j]
+        cj, oj = C[j], owners[j]
         k = j + 1
-        while k < M and O[k] == oj and not any(abs(a - b) >= step
-                                                for a, b in zip(C[k], cj)):
+        while k < M and owners[k] == oj and not any(abs(a - b) >= step
+                                                     for a, b in zip(C[k], cj, strict=True)):
             k += 1
         j = k if k < M else M - 1
     chosen = np.array(chosen, dtype=np.int64)

@@ -231,3 +231,57 @@ def test_normalized_violations_of_rows_are_the_one_at_a_time_ones(kinematics, rn
     Q[3, 2] = np.nan
     with pytest.raises(ValueError):
         normalized_violations(c, Q)
+
+
+def test_batch_rows_are_the_value_and_jacobian_factors(kinematics, rng):
+    """One FK per q for value and Jacobian; the stacked TSR arithmetic is the single one."""
+    for c in (_mixed_constraint(kinematics, rng),
+              mut.TsrConstraint(kinematics, [upright_cup_tsr(),
+                                             _tsr_around(kinematics, sawyer.NEUTRAL_Q, rng)])):
+        Q = np.clip(sawyer.NEUTRAL_Q + rng.normal(0.0, 0.5, (12, 7)), kinematics.lower,
+                    kinematics.upper)
+        values, rates, jacobians = c.batch_rows_unchecked(list(Q))
+        for q, v, d, J in zip(Q, values, rates, jacobians, strict=True):
+            assert np.array_equal(np.array(v), c.value_unchecked(q))
+            assert np.array_equal(np.array(d).reshape(c.codim, 6) @ J, c.jacobian_unchecked(q))
+
+
+@pytest.mark.parametrize("preset", ["default", "paper"])
+def test_batched_projection_is_the_one_at_a_time_one_bit_for_bit(kinematics, rng, preset):
+    """project_batch_to_tsr: every result (success, iterate, iterations, violation, reason) is
+    project_to_tsr's, for converging, failing, box-rejected and travel-limited starts."""
+    options = {"default": ProjectionOptions(tolerance_scale=1.0, max_iterations=25),
+               "paper": ProjectionOptions(tolerance_scale=1.0, max_iterations=60, damping=0.5625,
+                                          max_step=math.inf, step_fraction=0.25, max_travel=3.0,
+                                          reject_outside_box=True)}[preset]
+    reasons = set()
+    for c in (mut.TsrConstraint(kinematics, upright_cup_tsr(), tolerance=(1e-3, 1e-3)),
+              mut.TsrConstraint(kinematics, _tsr_around(kinematics, sawyer.NEUTRAL_Q, rng)),
+              _mixed_constraint(kinematics, rng)):
+        starts = rng.uniform(kinematics.lower - 0.2, kinematics.upper + 0.2, (30, 7))
+        single = [mut.project_to_tsr(q, c, kinematics, options=options) for q in starts]
+        batch = mut.project_batch_to_tsr(starts, c, kinematics, options=options)
+        assert len(batch) == len(single)
+        for a, b in zip(single, batch, strict=True):
+            assert (a.success, a.iterations, a.violation, a.reason) == (
+                b.success, b.iterations, b.violation, b.reason)
+            assert a.q.tobytes() == b.q.tobytes()
+        reasons |= {r.reason for r in single}
+    assert "" in reasons and len(reasons) >= 2  # converged and failed starts both seen
+
+
+def test_batched_projection_of_other_constraints_goes_start_by_start(kinematics, rng):
+    from ipd_drake.manifolds.constraints import (
+        StackedConstraint,
+        project_batch_unchecked,
+        project_unchecked,
+    )
+
+    c = StackedConstraint([mut.TsrConstraint(kinematics, upright_cup_tsr()),
+                           _mixed_constraint(kinematics, rng)])
+    starts = [np.clip(sawyer.NEUTRAL_Q + rng.normal(0.0, 0.3, 7), kinematics.lower,
+                      kinematics.upper) for _ in range(5)]
+    batch = project_batch_unchecked(starts, c, lower=kinematics.lower, upper=kinematics.upper)
+    for q, b in zip(starts, batch, strict=True):
+        a = project_unchecked(q, c, lower=kinematics.lower, upper=kinematics.upper)
+        assert a.q.tobytes() == b.q.tobytes() and a.iterations == b.iterations

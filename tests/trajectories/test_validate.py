@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 
+import ipd_drake.trajectories.validate as mut
 from ipd_drake.trajectories.limits import JointLimits
 from ipd_drake.trajectories.timed import RobotJoints
 from ipd_drake.trajectories.toppra import time_segments
@@ -139,3 +140,47 @@ def test_batched_collision_checks_give_the_one_at_a_time_result():
     assert not result.success and result.reason.startswith("segment 0: in collision")
     assert 0 < result.collision_checks < validate_trajectory(T, checks(), LIMITS,
                                                              options).collision_checks
+
+
+def _reference_choice(candidates, owner, step):
+    # The greedy scan as first written: numpy windows of 16 candidates.
+    M, chosen, j = len(candidates), [], 0
+    while j < M:
+        chosen.append(j)
+        if j == M - 1:
+            break
+        nxt, lo = -1, j + 1
+        while nxt < 0 and lo < M:
+            hi = min(M, lo + 16)
+            far = ((np.abs(candidates[lo:hi] - candidates[j]).max(axis=1) >= step)
+                   | (owner[lo:hi] != owner[j]))
+            hits = np.flatnonzero(far)
+            if hits.size:
+                nxt = lo + int(hits[0])
+            lo = hi
+        j = nxt if nxt >= 0 else M - 1
+    return chosen
+
+
+def test_collision_configurations_are_the_greedy_choice():
+    """The float scan picks the configurations the array scan picked (slow and fast motion,
+    segment boundaries)."""
+    rng = np.random.default_rng(3)
+    for step in (0.01, 0.05, 1.0):
+        Q = np.cumsum(rng.normal(0.0, 0.02, (400, 3)) * rng.uniform(0.0, 3.0, (400, 1)),
+                      axis=0)
+        times = np.arange(400) * 0.01
+        segment = np.repeat([0, 1, 2], [150, 100, 150])
+        rows, _, owner = mut._collision_configurations(Q, times, segment, step)
+        N = len(Q)
+        pieces = np.maximum(1, np.ceil(np.abs(np.diff(Q, axis=0)).max(axis=1) / step)
+                            ).astype(np.int64)
+        edge = np.repeat(np.arange(N - 1), pieces)
+        piece = np.arange(edge.size) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+        all_rows = np.column_stack([np.concatenate([edge, [N - 1]]),
+                                    np.concatenate([piece, [0]]),
+                                    np.concatenate([pieces[edge], [1]])])
+        all_owner = np.concatenate([segment[edge + 1], segment[N - 1:]])
+        expected = _reference_choice(mut._interpolated(Q, all_rows), all_owner, step)
+        assert np.array_equal(rows, all_rows[expected])
+        assert np.array_equal(owner, all_owner[expected])

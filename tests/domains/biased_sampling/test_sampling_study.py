@@ -127,37 +127,39 @@ def test_tiny_study(kinematics, orientation_demos):
 
 
 def test_compliant_points_are_collision_free(kinematics, orientation_demos, monkeypatch):
-    """Every counted point is collision-free; candidates checked first are never projected."""
+    """Every counted point is collision-free; candidates checked first are never projected;
+    the count stops at the N-th compliant point although the whole batch was projected."""
     checker = mut.make_domain1_collision_checker()
     constraint = mut.TsrConstraint(kinematics, mut.task_tsr("orientation"),
                                    tolerance=(1e-3, 1e-3))
     uniform_sampler = mut.make_biased_sampler(orientation_demos, kinematics, 0.0)
-    real_project = mut.project_to_tsr
+    real_project = mut.project_batch_to_tsr
     rows = {}
     for check in mut.CANDIDATE_CHECKS:
-        starts, converged = [], []
+        starts, results = [], []
 
-        def recording_project(q0, *args, starts=starts, converged=converged, **kwargs):
-            result = real_project(q0, *args, **kwargs)
-            starts.append(np.array(q0))
-            if result.success:
-                converged.append(result.q)
-            return result
+        def recording_project(Q, *args, starts=starts, results=results, **kwargs):
+            out = real_project(Q, *args, **kwargs)
+            starts.extend(np.array(q) for q in Q)
+            results.extend(out)
+            return out
 
-        monkeypatch.setattr(mut, "project_to_tsr", recording_project)
+        monkeypatch.setattr(mut, "project_batch_to_tsr", recording_project)
         row = mut.run_bias_level("orientation", uniform_sampler, constraint, kinematics,
                                  points=15, rng=np.random.default_rng(5), checker=checker,
                                  options=mut.SamplingStudyOptions(candidate_check=check))
         rows[check] = row
         assert row["compliant_points"] == 15
-        if check == "none":
-            assert len(starts) == row["candidates"]
+        # the projections in order, and where the 15th compliant one is
+        compliant = [r.success and kinematics.within_limits(r.q)
+                     and checker.CheckConfigCollisionFree(q=r.q) for r in results]
+        fifteenth = int(np.flatnonzero(compliant)[14])
+        if check == "none":  # every candidate is projected: the count stops at the 15th
+            assert fifteenth + 1 == row["candidates"] <= len(starts)
         else:  # uniform candidates in collision were given up before projection
-            assert len(starts) < row["candidates"]
+            assert fifteenth + 1 < row["candidates"]
             assert all(checker.CheckConfigCollisionFree(q=q) for q in starts)
-        # The 15 counted points are exactly the collision-free converged projections.
-        assert sum(checker.CheckConfigCollisionFree(q=q) for q in converged) == 15
-    monkeypatch.setattr(mut, "project_to_tsr", real_project)
+    monkeypatch.setattr(mut, "project_batch_to_tsr", real_project)
     off = mut.run_sampling_study("orientation", orientation_demos, points=15,
                                  bias_fractions=(0.0,), seed=5, kinematics=kinematics,
                                  options=mut.SamplingStudyOptions(check_collisions=False))

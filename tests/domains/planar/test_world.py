@@ -72,3 +72,41 @@ def test_steer_and_distance_wrap_heading(domain):
     mid = domain.steer(a, b, d / 2)
     assert abs(abs(mid[2]) - np.pi) < 1e-9
     assert np.array_equal(domain.steer(a, b, 10 * d), b)
+
+
+def _reference_distance(domain, q, Q):
+    # The distance as first written (np.atleast_2d, wrap_angle on the heading column).
+    d = np.atleast_2d(Q) - q
+    d[:, 2] = domain.theta_weight_px_per_rad * mut.wrap_angle(d[:, 2])
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+
+def test_fast_paths_give_the_same_numbers(domain):
+    """The inner loops' inline forms (distance, wrap, constraint values and Jacobians, the
+    batched values and bounds checks) agree bit for bit with their one-call definitions."""
+    from ipd_drake.domains.planar.problem import PlanarProblem
+    from ipd_drake.manifolds.constraints import band_residual, band_slope
+
+    rng = np.random.default_rng(4)
+    Q = np.column_stack([rng.uniform(-50, 1850, 300), rng.uniform(-50, 1050, 300),
+                         rng.uniform(-7, 7, 300)])
+    Q[:20, 2] = rng.uniform(-np.pi, np.pi, 20)
+    for q in Q[:40]:
+        assert np.array_equal(domain.distance(q, Q), _reference_distance(domain, q, Q))
+        assert np.array_equal(domain.distance(q, Q[0]), _reference_distance(domain, q, Q[0]))
+        assert domain.wrap(q)[2] == mut.wrap_angle(float(q[2]))
+    c1, c2 = domain.constraints[1], domain.constraints[2]
+    for q in Q:
+        assert np.array_equal(c1.value(q), [q[0] - c1.value_px,
+                                            band_residual(q[1], c1.lo, c1.hi)])
+        assert c1.jacobian(q)[1, 1] == band_slope(q[1], c1.lo, c1.hi)
+        piece = int(np.argmin(np.abs(c2.y_values - q[1])))
+        assert c2.nearest_piece(q) == piece
+        expected = [q[1] - c2.y_values[piece], band_residual(q[0], c2.lo, c2.hi),
+                    domain.heading.value(q)[0]]
+        assert np.array_equal(c2.value(q), expected)
+        assert np.array_equal(c2.jacobian(q)[2], domain.heading.jacobian(q)[0])
+    for c in domain.constraints.values():
+        assert np.array_equal(c.values_unchecked(Q), np.array([c.value(q) for q in Q]))
+    problem = PlanarProblem(domain)
+    assert problem.are_valid(Q).tolist() == [problem.is_valid(q) for q in Q]
