@@ -196,7 +196,8 @@ def path_spline(waypoints: np.ndarray, columns: np.ndarray | None = None
     short = _SHORT_STEP * typical
     kept = [0]
     for i in range(1, len(Q) - 1):
-        if np.linalg.norm(Q[i] - Q[kept[-1]]) >= short:
+        d = Q[i] - Q[kept[-1]]
+        if math.sqrt(d.dot(d)) >= short:  # np.linalg.norm's formula, bit for bit
             kept.append(i)
     if len(kept) > 1 and np.linalg.norm(Q[-1] - Q[kept[-1]]) < short:
         kept.pop()
@@ -279,15 +280,20 @@ def split_near_corners(waypoints: np.ndarray, step: float) -> np.ndarray:
     Q = np.atleast_2d(np.asarray(waypoints, dtype=float))
     if len(Q) < 2:
         return Q.copy()
-    rows = [Q[:1]]
-    for a, b in zip(Q[:-1], Q[1:], strict=True):
-        n = max(1, math.ceil(float(np.abs(b - a).max()) / step - 1e-9))
-        if n >= 3:
-            rows.append(a + np.array([[1.0 / n], [1.0 - 1.0 / n]]) * (b - a))
-        elif n == 2:
-            rows.append((a + 0.5 * (b - a))[None, :])
-        rows.append(b[None, :])
-    return np.vstack(rows)
+    # All edges at once, each row the number the edge-by-edge a + f (b - a) gives.
+    A, D = Q[:-1], Q[1:] - Q[:-1]
+    n = np.maximum(1.0, np.ceil(np.abs(D).max(axis=1) / step - 1e-9))
+    inserted = np.where(n >= 3, 2, np.where(n == 2, 1, 0))
+    first = np.where(n >= 3, 1.0 / n, 0.5)[:, None]
+    out = np.empty((len(Q) + int(inserted.sum()), Q.shape[1]))
+    ends = np.cumsum(inserted + 1)  # row of each edge's end b
+    out[0] = Q[0]
+    out[ends] = Q[1:]
+    one = inserted >= 1
+    out[ends[one] - inserted[one]] = (A + first * D)[one]
+    two = inserted == 2
+    out[ends[two] - 1] = (A + (1.0 - 1.0 / n)[:, None] * D)[two]
+    return out
 
 
 def _toppra(path: tuple, limits: JointLimits,

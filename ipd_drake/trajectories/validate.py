@@ -187,7 +187,8 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
         limits: every coordinate's limits.
         options: collision resolution and tolerances.
         wrap_fn: maps a sample to the configuration the checks take (e.g. a heading wrapped to
-            (-pi, pi]); the identity when None.
+            (-pi, pi]); the identity when None. A ``wrap_fn.batch`` (the same map on a
+            (M, nq) array) is used when it has one.
 
     Returns:
         A ValidationResult; success=False names the first failing check.
@@ -225,7 +226,16 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
         reason = _limit_failure(name, share, at, limits.names, options.limit_tolerance)
         if reason:
             return result(reason)
-    W = Q if wrap_fn is None else np.array([wrap_fn(q) for q in Q]).reshape(Q.shape)
+    wrap_rows = None
+    if wrap_fn is not None:
+        batch_wrap = getattr(wrap_fn, "batch", None)  # the same map on a (M, nq) array
+
+        def wrap_rows(C: np.ndarray) -> np.ndarray:
+            if batch_wrap is not None:
+                return batch_wrap(C)
+            return np.array([wrap_fn(q) for q in C]).reshape(C.shape)
+
+    W = Q if wrap_rows is None else wrap_rows(Q)
     # Sample i belongs to segment[i]; a boundary sample (an intersection point) inside the
     # trajectory also to the segment it starts.
     boundary = np.isin(np.round(times * 1e9).astype(np.int64),
@@ -258,8 +268,8 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
     for k in np.unique(owner):  # segments in order (owner is non-decreasing)
         rows = np.flatnonzero(owner == k)
         C = _interpolated(Q, chosen[rows])
-        if wrap_fn is not None:
-            C = np.array([wrap_fn(q) for q in C]).reshape(C.shape)
+        if wrap_rows is not None:
+            C = wrap_rows(C)
         batch = checks[k].are_valid_fn
         if batch is not None:
             free = np.asarray(batch(C), dtype=bool)

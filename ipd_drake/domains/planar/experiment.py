@@ -196,7 +196,19 @@ def execute_planar_plan(plan: SequencePlan, problem: PlanarProblem,
     options = dataclasses.replace(options, validation=dataclasses.replace(
         options.validation, collision_step=COLLISION_STEP_PX))
     return execute_plan(plan, problem, planar_agent_limits(lower, upper), PLANAR_ROBOTS, options,
-                        paths=paths, wrap_fn=domain.wrap)
+                        paths=paths, wrap_fn=_BatchWrap(domain))
+
+
+class _BatchWrap:
+    """The domain's heading wrap of one sample, with ``batch`` for a (M, 3) array (the
+    re-validation's: the vectorised wrap_angle, the same numbers as row by row)."""
+
+    def __init__(self, domain: PlanarDomain):
+        self._wrap = domain.wrap
+        self.batch = domain.wrap
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        return self._wrap(q)
 
 
 def find_reference_demo(demos_by_participant: dict[str, list[Demonstration]],

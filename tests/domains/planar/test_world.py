@@ -95,6 +95,7 @@ def test_fast_paths_give_the_same_numbers(domain):
         assert np.array_equal(domain.distance(q, Q), _reference_distance(domain, q, Q))
         assert np.array_equal(domain.distance(q, Q[0]), _reference_distance(domain, q, Q[0]))
         assert domain.wrap(q)[2] == mut.wrap_angle(float(q[2]))
+    assert np.array_equal(domain.wrap(Q), np.array([domain.wrap(q) for q in Q]))
     c1, c2 = domain.constraints[1], domain.constraints[2]
     for q in Q:
         assert np.array_equal(c1.value(q), [q[0] - c1.value_px,
