@@ -3,9 +3,12 @@ the conservative fallback where Toppra fails (counted)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
+import ipd_drake.trajectories.toppra as mut
 from ipd_drake.trajectories.limits import JointLimits
 from ipd_drake.trajectories.timed import RobotJoints
 from ipd_drake.trajectories.toppra import (
@@ -223,3 +226,28 @@ def test_still_coordinates_are_left_out_of_the_timing():
     assert np.array_equal(with_still.positions[:, :2], alone.positions)
     assert (with_still.positions[:, 2] == 0.7).all()
     assert not with_still.velocities[:, 2].any() and not with_still.accelerations[:, 2].any()
+
+
+def _reference_split_near_corners(Q, step):
+    # The edge-by-edge form it was first written in.
+    rows = [Q[:1]]
+    for a, b in zip(Q[:-1], Q[1:], strict=True):
+        n = max(1, math.ceil(float(np.abs(b - a).max()) / step - 1e-9))
+        if n >= 3:
+            rows.append(a + np.array([[1.0 / n], [1.0 - 1.0 / n]]) * (b - a))
+        elif n == 2:
+            rows.append((a + 0.5 * (b - a))[None, :])
+        rows.append(b[None, :])
+    return np.vstack(rows)
+
+
+def test_split_near_corners_is_the_edge_by_edge_split_bit_for_bit():
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        M, nq = int(rng.integers(2, 30)), int(rng.integers(1, 8))
+        Q = np.cumsum(rng.normal(0.0, 1.0, (M, nq))
+                      * rng.choice([1e-3, 0.05, 1.0, 20.0], size=(M, 1)), axis=0)
+        Q[M // 2] = Q[M // 2 - 1]  # a zero-length edge
+        for step in (0.01, 0.5, 1.0, 10.0):
+            assert mut.split_near_corners(Q, step).tobytes() == \
+                _reference_split_near_corners(Q, step).tobytes()
