@@ -75,6 +75,11 @@ _NEG_PI = -math.pi
 _TWO_PI = 2.0 * math.pi
 #: ``x.all()`` for a bool array without the method's Python wrapper (inner loops).
 _all = np.logical_and.reduce
+#: The C function ``np.einsum`` calls (without optimize), without its Python wrapper.
+try:
+    from numpy._core._multiarray_umath import c_einsum as _einsum
+except ImportError:  # another numpy layout: the public wrapper, the same numbers
+    _einsum = np.einsum
 
 
 class SegmentConstraint:
@@ -352,7 +357,7 @@ class PlanarDomain:
             theta = np.where((theta > _NEG_PI) & (theta <= _PI), theta,
                              _PI - np.mod(_PI - theta, _TWO_PI))
         d[:, 2] = self.theta_weight_px_per_rad * theta
-        return np.sqrt(np.einsum("ij,ij->i", d, d))
+        return np.sqrt(_einsum("ij,ij->i", d, d))
 
     def steer(self, q_from: np.ndarray, q_to: np.ndarray, step: float) -> np.ndarray:
         """Moves from q_from toward q_to by at most ``step`` (px, in the planner's metric)."""
