@@ -13,7 +13,9 @@ with cProfile and splits the time spent *in* each function
 
 The compiled share is Drake + numpy/scipy C over the total (issue 17's target: >= 60 %);
 "all C" adds the other builtins. cProfile charges its own per-call overhead to the profiled
-code, so the Python share it reports is an upper bound (a sampling profiler sees less).
+code, and numpy work dispatched by an operator (``a @ b``, ``a + b``, indexing: no function
+call for cProfile to see) to the Python function that runs it, so the Python share it reports
+is an upper bound (a sampling profiler sees less).
 
     python scripts/profile_trial.py --domain pouring        # OO, the authors' participants 1-3
     python scripts/profile_trial.py --domain planar --trials 5
