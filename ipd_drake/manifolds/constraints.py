@@ -522,7 +522,8 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
     then takes their damped least-squares steps in a few stacked numpy operations (matmul
     runs the same BLAS call per item as on one matrix, with the same memory layouts). It
     needs a constraint with ``batch_rows_unchecked(qs)`` (a :class:`~ipd_drake.manifolds.pose.
-    FrameConstraint` of row-wise residuals); any other constraint is projected start by start.
+    FrameConstraint` of row-wise residuals: values, rate rows on request, Jacobians); any
+    other constraint is projected start by start.
 
     Args:
         starts: validated starts (finite float (nq,) arrays the projection may keep).
@@ -556,8 +557,8 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
 
     for it in range(max_iterations + 1):
         stepping, residuals, rates, jacobians = [], [], [], []
-        values, all_rates, all_jacobians = batch_rows([qs[k] for k in active])
-        for k, r, rows, J in zip(active, values, all_rates, all_jacobians, strict=True):
+        values, rates_of, all_jacobians = batch_rows([qs[k] for k in active])
+        for i, (k, r, J) in enumerate(zip(active, values, all_jacobians, strict=True)):
             q = qs[k]
             for v, t in zip(r, tol, strict=True):  # (np.abs(r) <= tol).all(), in floats
                 if not abs(v) <= t:
@@ -571,7 +572,7 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
                 continue
             stepping.append(k)
             residuals.append(r)
-            rates.append(rows)
+            rates.append(rates_of(i))
             jacobians.append(J)
         if not stepping:
             break

@@ -167,16 +167,18 @@ class TsrResidual:
         out, _, rpy = self._lists(X_WE_matrix)
         return self.tsr.rate_rows(out, rpy, X_WE_matrix, self.rows)
 
-    def batch_rows(self, X_WE_matrices: np.ndarray) -> list[tuple[list[float], list[list[float]]]]:
-        """(:meth:`value_rows`, :meth:`rate_rows`) of every pose of a (B, 4, 4) stack, the
-        same numbers, the pose products stacked (:meth:`~ipd_drake.manifolds.tsr.Tsr.
-        displacement_lists_batch`)."""
-        rows, tsr = self.rows, self.tsr
-        out = []
-        for M, (d, _, rpy) in zip(X_WE_matrices, tsr.displacement_lists_batch(X_WE_matrices),
-                                  strict=True):
-            out.append(([d[i] for i in rows], tsr.rate_rows(d, rpy, M, rows)))
-        return out
+    def batch_evaluations(self, X_WE_matrices: np.ndarray) -> list[tuple]:
+        """The TSR's evaluation (:meth:`~ipd_drake.manifolds.tsr.Tsr.displacement_lists`) of
+        every pose of a (B, 4, 4) stack, the pose products stacked; :meth:`value_rows_of` and
+        :meth:`rate_rows_of` turn one into :meth:`value_rows` and :meth:`rate_rows`."""
+        return self.tsr.displacement_lists_batch(X_WE_matrices)
+
+    def value_rows_of(self, evaluation: tuple) -> list[float]:
+        d = evaluation[0]
+        return [d[i] for i in self.rows]
+
+    def rate_rows_of(self, evaluation: tuple, X_WE_matrix: np.ndarray) -> list[list[float]]:
+        return self.tsr.rate_rows(evaluation[0], evaluation[2], X_WE_matrix, self.rows)
 
     # band form: the displacement coordinates of the bounded rows, within the TSR's bounds
     @property
@@ -474,6 +476,8 @@ class FrameConstraint:
         self._X_WE_matrix = None
         # The inner loop's kinematics (resolved frames, no validation), when the kinematics
         # has it (a FrameKinematics); else the public calls.
+        self._pose_and_jacobian_matrix = getattr(kinematics, "pose_and_jacobian_unchecked",
+                                                 None)
         if hasattr(kinematics, "pose_matrix_unchecked"):
             self._pose_matrix = kinematics.pose_matrix_unchecked
             self._jacobian_matrix = kinematics.jacobian_unchecked
@@ -552,38 +556,58 @@ class FrameConstraint:
             rate = np.vstack([r.value_and_rate(M)[1] for r in self.residuals])
         return rate @ J
 
-    def batch_rows_unchecked(self, qs: Sequence[np.ndarray]
-                             ) -> tuple[list[list[float]], list[list[list[float]]],
-                                        list[np.ndarray]]:
+    def batch_rows_unchecked(self, qs: Sequence[np.ndarray]):
         """The factors of :meth:`value_unchecked` and :meth:`jacobian_unchecked` at every q of
-        ``qs`` (validated): the residual rows (codim floats), the rate rows (codim lists of 6
-        floats) and J_AF (6, nq), so that ``np.array(rows)`` is the value and
-        ``np.array(rates).reshape(codim, 6) @ J`` the Jacobian, bit for bit (the batched
-        projection's, see :func:`~ipd_drake.manifolds.constraints.project_batch_unchecked`).
-        Forward kinematics runs once per q for both; the residuals' pose arithmetic is stacked
-        where they offer ``batch_rows`` (a :class:`TsrResidual`)."""
-        pose, jacobian, frame, measured_in = (self._pose_matrix, self._jacobian_matrix,
-                                              self.frame, self.measured_in)
+        ``qs`` (validated), for the batched projection
+        (:func:`~ipd_drake.manifolds.constraints.project_batch_unchecked`).
+
+        Returns:
+            (values, rates_of, jacobians): the residual rows of each q (codim floats),
+            ``rates_of(i)`` the rate rows of q i (codim lists of 6 floats; computed when asked,
+            a converged start needs none) and J_AF of each q (6, nq), so that
+            ``np.array(values[i])`` is the value and ``np.array(rates_of(i)).reshape(codim, 6)
+            @ jacobians[i]`` the Jacobian, bit for bit. Forward kinematics runs once per q for
+            both; the residuals' pose arithmetic is stacked where they offer
+            ``batch_evaluations`` (a :class:`TsrResidual`).
+        """
+        frame, measured_in = self.frame, self.measured_in
         poses, jacobians = [], []
-        for q in qs:
-            poses.append(pose(frame, measured_in, q))
-            jacobians.append(jacobian(frame, measured_in, q))
+        both = self._pose_and_jacobian_matrix
+        if both is not None:
+            for q in qs:
+                M, J = both(frame, measured_in, q)
+                poses.append(M)
+                jacobians.append(J)
+        else:
+            for q in qs:
+                poses.append(self._pose_matrix(frame, measured_in, q))
+                jacobians.append(self._jacobian_matrix(frame, measured_in, q))
         self._key = None  # the kinematics moved on from the cached pose
         # The poses stacked in their own layout (Drake's are column-major): every item of a
         # stacked matmul is then the call one pose makes.
         stacked = (np.stack([M.T for M in poses]).transpose(0, 2, 1)
                    if all(M.flags.f_contiguous for M in poses) else None)
         values = [[] for _ in qs]
-        rates = [[] for _ in qs]
+        plans = []  # per residual: its evaluations of every pose, or None
         for r in self.residuals:
-            if stacked is not None and hasattr(r, "batch_rows"):
-                pairs = r.batch_rows(stacked)
+            if stacked is not None and hasattr(r, "batch_evaluations"):
+                evaluations = r.batch_evaluations(stacked)
+                for i, e in enumerate(evaluations):
+                    values[i] += r.value_rows_of(e)
+                plans.append((r, evaluations))
             else:
-                pairs = [(r.value_rows(M), r.rate_rows(M)) for M in poses]
-            for i, (v, d) in enumerate(pairs):
-                values[i] += v
-                rates[i] += d
-        return values, rates, jacobians
+                for i, M in enumerate(poses):
+                    values[i] += r.value_rows(M)
+                plans.append((r, None))
+
+        def rates_of(i: int) -> list[list[float]]:
+            rows = []
+            for r, evaluations in plans:
+                rows += (r.rate_rows(poses[i]) if evaluations is None
+                         else r.rate_rows_of(evaluations[i], stacked[i]))
+            return rows
+
+        return values, rates_of, jacobians
 
     def value_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Both at once (one residual evaluation)."""

@@ -237,6 +237,16 @@ class FrameKinematics:
             self._context, self._frame_W if frame_A is None else frame_A,
             frame_F).GetAsMatrix4()
 
+    def pose_and_jacobian_unchecked(self, frame_F: Frame, frame_A: Frame | None,
+                                    q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`pose_matrix_unchecked` and :meth:`jacobian_unchecked` from one position
+        update (the batched projection's)."""
+        self._set_unchecked(q)
+        frame_A = self._frame_W if frame_A is None else frame_A
+        return (self._plant.CalcRelativeTransform(self._context, frame_A,
+                                                  frame_F).GetAsMatrix4(),
+                self._jacobian_now(frame_F, frame_A))
+
     def jacobian_unchecked(self, frame_F: Frame, frame_A: Frame | None,
                            q: np.ndarray) -> np.ndarray:
         """:meth:`frame_jacobian` for resolved frames and a q already validated by the caller

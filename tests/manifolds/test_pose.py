@@ -240,10 +240,11 @@ def test_batch_rows_are_the_value_and_jacobian_factors(kinematics, rng):
                                              _tsr_around(kinematics, sawyer.NEUTRAL_Q, rng)])):
         Q = np.clip(sawyer.NEUTRAL_Q + rng.normal(0.0, 0.5, (12, 7)), kinematics.lower,
                     kinematics.upper)
-        values, rates, jacobians = c.batch_rows_unchecked(list(Q))
-        for q, v, d, J in zip(Q, values, rates, jacobians, strict=True):
+        values, rates_of, jacobians = c.batch_rows_unchecked(list(Q))
+        for i, (q, v, J) in enumerate(zip(Q, values, jacobians, strict=True)):
             assert np.array_equal(np.array(v), c.value_unchecked(q))
-            assert np.array_equal(np.array(d).reshape(c.codim, 6) @ J, c.jacobian_unchecked(q))
+            assert np.array_equal(np.array(rates_of(i)).reshape(c.codim, 6) @ J,
+                                  c.jacobian_unchecked(q))
 
 
 @pytest.mark.parametrize("preset", ["default", "paper"])
