@@ -88,11 +88,6 @@ class TimingOptions:
     grid_per_knot: int = 6
     # Grid points per interval along which the spline is straight (count).
     grid_per_straight_knot: int = 1
-    # None: every interval that bends gets grid_per_knot points. A share in (0, 1]: only those
-    # where the bend can bind, |q_j''| s'^2 > share * a_j for some coordinate j at the
-    # velocity-limited path speed s' = min_j v_j / |q_j'| (at the interval's middle); the
-    # others get grid_per_straight_knot (dimensionless; results differ from None).
-    grid_bend_share: float | None = None
     # "toppra" (the fallback when it fails) or "fallback" (always the conservative retiming).
     method: str = TOPPRA
     # Tolerance of the check of Toppra's result against the margin-free limits (relative).
@@ -119,9 +114,6 @@ class TimingOptions:
         for name in ("grid_per_knot", "grid_per_straight_knot"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1")
-        if self.grid_bend_share is not None and not 0 < self.grid_bend_share <= 1:
-            raise ValueError(f"grid_bend_share must be in (0, 1] or None, got "
-                             f"{self.grid_bend_share!r}")
         if self.waypoint_step is not None and not (math.isfinite(self.waypoint_step)
                                                    and self.waypoint_step > 0):
             raise ValueError(f"waypoint_step must be > 0 or None, got {self.waypoint_step!r}")
@@ -240,8 +232,7 @@ def _derivatives(curve: PiecewisePolynomial) -> tuple:
     return curve, curve.derivative(1), curve.derivative(2)
 
 
-def _gridpoints(path: tuple, options: TimingOptions,
-                limits: JointLimits | None = None) -> np.ndarray:
+def _gridpoints(path: tuple, options: TimingOptions) -> np.ndarray:
     """Toppra's grid on ``path``: its ends, and inside every interval of the spline
     ``grid_per_knot`` evenly spaced points where it bends, ``grid_per_straight_knot`` where it is
     straight (at least ``grid_min_points`` evenly spaced points when the knots give fewer).
@@ -262,17 +253,9 @@ def _gridpoints(path: tuple, options: TimingOptions,
     if len(knots) * int(options.grid_per_knot) < int(options.grid_min_points):
         return np.linspace(knots[0], knots[-1], int(options.grid_min_points))
     middles = 0.5 * (knots[:-1] + knots[1:])
-    d2 = np.abs(path[2].vector_values(middles))
-    d1 = np.abs(path[1].vector_values(middles))
-    bend = d2.max(axis=0)
-    speed = d1.max(axis=0)
+    bend = np.abs(path[2].vector_values(middles)).max(axis=0)
+    speed = np.abs(path[1].vector_values(middles)).max(axis=0)
     straight = bend <= _STRAIGHT * speed / np.diff(knots)
-    if options.grid_bend_share is not None and limits is not None:
-        v = limits.velocity[:, None] * options.velocity_margin
-        a = limits.acceleration[:, None] * options.acceleration_margin
-        with np.errstate(divide="ignore"):
-            s_dot = np.min(v / d1, axis=0)  # the velocity-limited path speed
-        straight |= (d2 * s_dot**2 / a).max(axis=0) <= options.grid_bend_share
     counts = np.where(straight, int(options.grid_per_straight_knot), int(options.grid_per_knot))
     # Point k of n in the interval [a, b]: a + (k + 1/2) / n (b - a).
     interval = np.repeat(np.arange(len(middles)), counts)
@@ -317,7 +300,7 @@ def _toppra(path: tuple, limits: JointLimits,
             options: TimingOptions) -> PiecewisePolynomial:
     """s(t) from Toppra on the grid of :func:`_gridpoints` (``path``: :func:`_derivatives` of
     q(s)); raises RuntimeError with the reason when it finds none."""
-    gridpoints = _gridpoints(path, options, limits)
+    gridpoints = _gridpoints(path, options)
     toppra = Toppra(path[0], _coordinate_plant(limits.nq), gridpoints)
     v = limits.velocity * options.velocity_margin
     a = limits.acceleration * options.acceleration_margin

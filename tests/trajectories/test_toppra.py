@@ -251,24 +251,3 @@ def test_split_near_corners_is_the_edge_by_edge_split_bit_for_bit():
         for step in (0.01, 0.5, 1.0, 10.0):
             assert mut.split_near_corners(Q, step).tobytes() == \
                 _reference_split_near_corners(Q, step).tobytes()
-
-
-def test_bend_share_keeps_the_dense_grid_where_the_bend_binds():
-    """grid_bend_share: a gentle bend (its |q''| s'^2 far below the acceleration limit at the
-    velocity-limited speed) gets the sparse grid, a sharp corner keeps the dense one; off
-    (None) every bend is dense."""
-    from ipd_drake.trajectories.toppra import _derivatives, _gridpoints, path_spline
-
-    limits = JointLimits(("x", "y", "z"), [-5.0] * 3, [5.0] * 3, [1.0] * 3, [2.0] * 3)
-    gentle = np.array([[0.0, 0.0, 0.0], [1.0, 0.001, 0.0], [2.0, 0.0, 0.0]])
-    sharp = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
-    for path, dense in ((gentle, False), (sharp, True)):
-        spline, _ = path_spline(split_edges(path, 0.05))
-        derivatives = _derivatives(spline)
-        off = _gridpoints(derivatives, TimingOptions(grid_per_knot=6), limits)
-        on = _gridpoints(derivatives, TimingOptions(grid_per_knot=6, grid_bend_share=0.2),
-                         limits)
-        assert len(off) > 45  # both bend: dense intervals beside the middle waypoint
-        assert (len(on) == len(off)) == dense and len(on) <= len(off)
-    with pytest.raises(ValueError, match="grid_bend_share"):
-        TimingOptions(grid_bend_share=0.0).validate()
