@@ -81,6 +81,8 @@ from ipd_drake.robots.scenes import penetration_prefilter
 
 _logger = logging.getLogger(__name__)
 
+#: ``np.all`` of a bool array without its Python wrappers (the study's loop).
+_all = np.logical_and.reduce
 #: The published format of the authors' Domain I recordings.
 PUBLISHED_FORMAT = "cairo_sawyer"
 
@@ -353,8 +355,8 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
             iterations += result.iterations
             # A projected point collides often (28 % at 0 % bias), and the checker's signed
             # distances cost ~5x the penetration test on a colliding point: the same verdict.
-            ok = (result.success and bool(np.all(result.q >= lower))
-                  and bool(np.all(result.q <= upper))
+            ok = (result.success and bool(_all(result.q >= lower))
+                  and bool(_all(result.q <= upper))
                   and (checker is None or not (colliding(result.q)
                                                or not checker.CheckConfigCollisionFree(
                                                    q=result.q))))
