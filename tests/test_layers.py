@@ -200,9 +200,9 @@ def test_the_rule_checker_sees_violations():
         "ipd_drake.evaluation.config"}
 
 
-def _loaded_after(code: str) -> list[str]:
+def _loaded_after(code: str, prefix: str = "ipd_drake") -> list[str]:
     code += ("\nimport sys\n"
-             "print('\\n'.join(sorted(m for m in sys.modules if m.startswith('ipd_drake'))))")
+             f"print('\\n'.join(sorted(m for m in sys.modules if m.startswith({prefix!r}))))")
     return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True, cwd=REPO).stdout.split()
 
@@ -239,6 +239,15 @@ def test_the_parser_loads_no_domain(code):
     assert REGISTRY in out
     heavy = [m for m in out if not _light(m)]
     assert not heavy, f"loaded with the parser: {heavy}"
+
+
+def test_the_parser_loads_neither_drake_nor_scikit_learn():
+    """``ipd-drake --help`` answers without importing pydrake or scikit-learn (seconds each)."""
+    code = ("import contextlib, io\nfrom ipd_drake.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    try:\n        main(['--help'])\n    except SystemExit:\n        pass\n")
+    for heavy in ("pydrake", "sklearn"):
+        assert not _loaded_after(code, heavy), f"ipd-drake --help imports {heavy}"
 
 
 def test_a_commands_help_loads_its_domain_only():

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ipd_drake.commands.common import add_command, port_number, positive_int_at_most, say
 from ipd_drake.commands.hooks import DomainEntry
+from ipd_drake.evaluation.bounds import MAX_PLANNED_TRIALS
 
 
 def show_stored_trial(meshcat, stored, entries: Mapping[str, DomainEntry]) -> float:
@@ -117,8 +118,6 @@ def register(groups: dict, entries: Mapping[str, DomainEntry]) -> None:
     p.set_defaults(entries=entries)
     p.add_argument("directory", metavar="DIR", help="an 'evaluate ... --save-paths' --out folder")
     which = p.add_mutually_exclusive_group(required=True)
-    from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS
-
     which.add_argument("--trial", type=positive_int_at_most(MAX_PLANNED_TRIALS), metavar="N",
                        help="the trial's row in DIR/trials.csv, counted from 1 (the first row "
                             "under the header)")

@@ -179,7 +179,7 @@ class EvaluationConfig:
 
     def validate(self) -> None:
         """Raises ConfigError naming the first invalid field."""
-        from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS, planned_trials
+        from ipd_drake.evaluation.bounds import MAX_PLANNED_TRIALS, planned_trials
 
         with config_errors():
             check_int("trials", self.trials, 1)

@@ -30,6 +30,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 import ipd_drake
+from ipd_drake.evaluation.bounds import MAX_PLANNED_TRIALS, planned_trials
 from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.sequencing.ipd_relaxation import SequencePlan, SequencingOptions
 from ipd_drake.trajectories.executable import ExecutionOptions
@@ -59,17 +60,6 @@ class TrialKey:
                                                    self.ip_method, self.obstacle)]
         ss = np.random.SeedSequence([int(base_seed), *words, int(self.trial)])
         return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
-
-
-#: The most trials one batch may plan: its keys are held in memory and in the store's plan
-#: (about 1 kB each); a larger study is split into batches (by participant or seed).
-MAX_PLANNED_TRIALS = 1_000_000
-
-
-def planned_trials(*, participants: int, samplings: int, ip_methods: int, trials: int,
-                   obstacles: int = 1) -> int:
-    """How many trials a batch plans (without building it)."""
-    return participants * obstacles * samplings * ip_methods * trials
 
 
 def trial_keys(domain: str, participants: Sequence[str], *, samplings: Sequence[str],

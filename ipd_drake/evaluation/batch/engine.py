@@ -106,7 +106,7 @@ def run_batch(task: BatchTask, keys: Sequence[Hashable], *, store: TrialStore,
     """
     if time_budget_s is not None and not time_budget_s > 0:
         raise ValueError(f"time_budget_s must be > 0 or None, got {time_budget_s}")
-    from ipd_drake.evaluation.trials import MAX_PLANNED_TRIALS
+    from ipd_drake.evaluation.bounds import MAX_PLANNED_TRIALS
 
     if len(keys) > MAX_PLANNED_TRIALS:
         raise BatchError(f"{len(keys)} planned trials, more than one batch holds "
