@@ -128,6 +128,7 @@ EVALUATE_FIELDS = {"demos": "demos", "participants": "participants", "trials": "
                    "strict_intersection_points": "strict_intersection_points",
                    "synthetic_misleading": "synthetic_misleading_share",
                    "smoothing_budget": "smoothing.iterations",
+                   "segment_stall": "planner.approach_stall_iterations",
                    "save_paths": "save_paths"}
 
 
@@ -220,6 +221,12 @@ def add_method_arguments(parser: argparse.ArgumentParser, defaults) -> None:
                              "detours first, before elastic shortening and densification; "
                              "counted, so results do not depend on the machine's load (0 "
                              f"keeps the planner's path; {defaults.smoothing.iterations})")
+    parser.add_argument("--segment-stall", type=int_in(0, MAX_ITERATIONS), metavar="N",
+                        help="give up a CBiRRT2 plan once its two trees have not come closer "
+                             "for N iterations: segments whose ends the free manifold does not "
+                             "connect fail sooner, a few feasible ones fail too (0 = off, the "
+                             "paper's protocol; "
+                             f"{getattr(defaults.planner, 'approach_stall_iterations', 0)})")
     parser.add_argument("--remedy", action="store_true", default=None,
                         help="retry a failed segment from a redrawn intersection point, other "
                              "keyframe modes first (off: the paper's protocol)")

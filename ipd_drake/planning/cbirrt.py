@@ -95,6 +95,16 @@ class CbirrtOptions:
     # grown for this many consecutive iterations (a root that no step leaves, or a region the
     # other tree's steps never enter).
     one_tree_stall_iterations: int = 0
+    # Optional early stop (0: off, the default): give up ("stalled") once the trees have not
+    # come closer for this many consecutive iterations: the gap left by a connection attempt
+    # (the distance from the newest vertex to what the other tree reached toward it) stayed
+    # above ``approach_gain`` times its smallest value so far. Trees that keep growing but
+    # stay apart (the segment's ends in different components of the free manifold) stop
+    # here; growth-based stops do not see them.
+    approach_stall_iterations: int = 0
+    # The fraction of the smallest gap so far that a gap must undercut to count as coming
+    # closer (dimensionless, in (0, 1]).
+    approach_gain: float = 0.9
 
     def resolved_connection_tolerance(self) -> float:
         """connection_tolerance, with None resolved to 0.5 * step_size (metric units)."""
@@ -120,7 +130,10 @@ class CbirrtOptions:
             raise ValueError(f"max_extension_steps must be >= 1, got {self.max_extension_steps}")
         if not 0.0 <= self.min_step_fraction < 1.0:
             raise ValueError(f"min_step_fraction must be in [0, 1), got {self.min_step_fraction}")
-        for name in ("stall_iterations", "one_tree_stall_iterations"):
+        if not 0.0 < self.approach_gain <= 1.0:
+            raise ValueError(f"approach_gain must be in (0, 1], got {self.approach_gain}")
+        for name in ("stall_iterations", "one_tree_stall_iterations",
+                     "approach_stall_iterations"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 0:
                 raise ValueError(f"{name} must be an integer >= 0 (0: off), got {value!r}")
@@ -164,6 +177,9 @@ class PlanResult:
     # Longest runs of consecutive iterations in which the (start, goal) tree did not grow,
     # and in which neither grew (iterations; what the optional early stops look at).
     longest_stalls: tuple[int, int, int] = (0, 0, 0)
+    # Longest run of consecutive iterations in which the trees did not come closer (see
+    # CbirrtOptions.approach_stall_iterations; iterations).
+    longest_approach_stall: int = 0
 
 
 @dataclasses.dataclass
@@ -384,7 +400,7 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
     step_size = float(options.step_size)
     min_step = options.min_step_fraction * step_size
 
-    longest = [0, 0, 0]  # longest stalls: start tree, goal tree, both
+    longest = [0, 0, 0, 0]  # longest stalls: start tree, goal tree, both; approach
 
     def failure(reason: str, iterations: int = 0, trees=None, counts=None) -> PlanResult:
         sizes = (trees[0].size, trees[1].size) if trees else (0, 0)
@@ -395,7 +411,7 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
                           time.perf_counter() - t0, sizes,
                           counts.get(PROJECTION_FAILED, 0), counts,
                           (trees[0].snapshot(), trees[1].snapshot()) if trees else None,
-                          tuple(longest))
+                          tuple(longest[:3]), longest[3])
 
     if not is_valid_fn(start):
         return failure("start invalid")
@@ -429,15 +445,20 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
     reason = "max_iterations"
     stall_both = int(options.stall_iterations)
     stall_one = int(options.one_tree_stall_iterations)
-    last_growth = [0, 0, 0]  # the iteration each tree (and either) last grew in
+    stall_approach = int(options.approach_stall_iterations)
+    approach_gain = float(options.approach_gain)
+    # The iteration each tree (and either) last grew in; the trees last came closer in.
+    last_growth = [0, 0, 0, 0]
+    best_gap = math.inf
     while iteration < options.max_iterations:
         if time.perf_counter() - t0 > options.max_time_s:
             reason = "timeout"
             break
-        for k in range(3):
+        for k in range(4):
             longest[k] = max(longest[k], iteration - last_growth[k])
         if (stall_both and iteration - last_growth[2] >= stall_both) or (
-                stall_one and iteration - min(last_growth[0], last_growth[1]) >= stall_one):
+                stall_one and iteration - min(last_growth[0], last_growth[1]) >= stall_one) or (
+                stall_approach and iteration - last_growth[3] >= stall_approach):
             reason = "stalled"
             break
         iteration += 1
@@ -473,8 +494,12 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
             if connect.reached:
                 connection = (i_new, j_new)
                 break
+            gap = float(distance_fn(q_new, tree_b.vertices[j_new][None, :])[0])
+            if gap < approach_gain * best_gap:
+                best_gap = gap
+                last_growth[3] = iteration
         a = 1 - a
-    for k in range(3):
+    for k in range(4):
         longest[k] = max(longest[k], iteration - last_growth[k])
 
     if connection is None:
@@ -495,7 +520,8 @@ def cbirrt(start: np.ndarray, goal: np.ndarray, *, sample_fn: SampleFn, distance
     _logger.debug(f"cbirrt connected after {iteration} iterations in {elapsed * 1e3:.2f} ms: "
                   f"{path.shape[0]} waypoints, trees {sizes}, extension stops {counts}")
     return PlanResult(True, path, "", iteration, elapsed, sizes, counts[PROJECTION_FAILED],
-                      counts, (trees[0].snapshot(), trees[1].snapshot()), tuple(longest))
+                      counts, (trees[0].snapshot(), trees[1].snapshot()), tuple(longest[:3]),
+                      longest[3])
 
 
 def euclidean_distance(q: np.ndarray, Q: np.ndarray) -> np.ndarray:

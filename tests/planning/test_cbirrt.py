@@ -337,7 +337,39 @@ def test_stall_stops_are_off_by_default_and_stop_a_blocked_root():
     assert both.reason == "max_iterations" and both.longest_stalls[2] < 50
 
 
+def test_approach_stop_ends_trees_that_grow_apart_and_leaves_others_bitwise():
+    """A wall across the whole box: both trees keep growing (no growth stall) but can never
+    come closer than the wall's width; the approach stop ends that by counts. A plan that
+    connects before the stop fires is bitwise the plan without it."""
+    full_lo, full_hi = np.array([4.0, -1.0]), np.array([6.0, 11.0])
+    kwargs = _wall_problem(max_iterations=400, try_direct_connection=False)
+    kwargs["is_valid_fn"] = lambda q: _in_box(q, BOX_LO, BOX_HI) and not _in_box(
+        q, full_lo, full_hi)
+    kwargs["is_edge_valid_fn"] = lambda a, b: not _segment_hits_box(a, b, full_lo, full_hi)
+    goal = np.array([9.0, 5.0])
+    default = mut.cbirrt(WALL_START, goal, **kwargs, rng=np.random.default_rng(0))
+    assert default.reason == "max_iterations" and default.longest_stalls[2] < 50
+    assert default.longest_approach_stall > 100
+    base = kwargs["options"].__dict__
+    kwargs["options"] = mut.CbirrtOptions(**{**base, "approach_stall_iterations": 100})
+    stopped = mut.cbirrt(WALL_START, goal, **kwargs, rng=np.random.default_rng(0))
+    assert stopped.reason == "stalled" and stopped.num_iterations < 400
+    # The wall with its gap: plans connect, and an approach stop longer than their longest
+    # run without coming closer changes nothing.
+    for seed in range(3):
+        free = _wall_problem(try_direct_connection=False)
+        plain = mut.cbirrt(WALL_START, WALL_GOAL, **free, rng=np.random.default_rng(seed))
+        assert plain.success
+        free["options"] = mut.CbirrtOptions(**{**free["options"].__dict__,
+                                               "approach_stall_iterations":
+                                                   plain.longest_approach_stall + 1})
+        again = mut.cbirrt(WALL_START, WALL_GOAL, **free, rng=np.random.default_rng(seed))
+        assert again.success and np.array_equal(again.path, plain.path)
+
+
 def test_stall_options_are_validated():
-    for field, value in (("stall_iterations", -1), ("one_tree_stall_iterations", 1.5)):
+    for field, value in (("stall_iterations", -1), ("one_tree_stall_iterations", 1.5),
+                         ("approach_stall_iterations", -3), ("approach_gain", 0.0),
+                         ("approach_gain", 1.5)):
         with pytest.raises(ValueError, match=field):
             mut.CbirrtOptions(step_size=1.0, **{field: value}).validate()
