@@ -177,7 +177,10 @@ class SmoothingOptions:
     # densified, then smoothed again from there (that result when it keeps no edge, else the
     # densified path as it is), and when the densified plan keeps an edge too, the segment
     # fails (IPD-Relaxation retries it). False keeps such edges (the path then fails the
-    # timed trajectory's re-validation).
+    # timed trajectory's re-validation). An edge out of or into a root off the segment's
+    # constraint (a KF intersection point, with ``within_fn``) does not count: it is the step
+    # onto the manifold that the planner takes from such a root and that the re-validation
+    # does not hold to the constraint, and no replan can bring the root onto the manifold.
     fail_on_kept_edges: bool = True
     # With fail_on_kept_edges, the segment is planned again (the next draws of the same rng)
     # up to this many times before it fails (count).
@@ -272,7 +275,7 @@ def plan_segment(start: np.ndarray, goal: np.ndarray, callables: SegmentCallable
             return SegmentResult(result, path)
         if smoothing.iterations > 0:  # the planner's own path, densified
             dense = _densify(result.path, callables, smoothing.densify_step)
-            if not dense.num_edges_kept:
+            if not counted_kept_edges(dense, result.path, callables):
                 # ... and smoothed once more from there (its waypoints are all on the
                 # manifold, so the shortcuts start from other pairs); kept only when that
                 # keeps no edge either, else the densified plan as it is.
@@ -353,7 +356,21 @@ def _post_process(path: np.ndarray, callables: SegmentCallables, *, planner: Seg
     if smoothing.densify_step is None:
         return path, 0
     dense = _densify(path, callables, smoothing.densify_step)
-    return dense.path, dense.num_edges_kept
+    return dense.path, counted_kept_edges(dense, path, callables)
+
+
+def counted_kept_edges(dense, path: np.ndarray, callables: SegmentCallables) -> int:
+    """The edges densification kept that fail a segment (see
+    ``SmoothingOptions.fail_on_kept_edges``): all but the first and last when their root
+    (``path[0]``, ``path[-1]``) is off the segment's constraint (``callables.within_fn``)."""
+    kept = dense.num_edges_kept
+    if not kept or callables.within_fn is None:
+        return kept
+    last = len(path) - 2
+    start_off, goal_off = not callables.within_fn(path[0]), not callables.within_fn(path[-1])
+    off = {last: goal_off}
+    off[0] = start_off or (goal_off and last == 0)
+    return sum(1 for i in dense.kept_edges if not off.get(i, False))
 
 
 def _densify(path: np.ndarray, callables: SegmentCallables, step: float):

@@ -344,6 +344,8 @@ class DensifyResult:
     # Inserted points taken on or toward the chord because their projection was in collision
     # (counted in num_unprojected too).
     num_chord_points: int = 0
+    # Indices of the input edges kept as they were (edge i joins path[i] and path[i + 1]).
+    kept_edges: tuple[int, ...] = ()
 
 
 def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: SteerFn,
@@ -390,8 +392,9 @@ def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: 
     if path.ndim != 2 or path.shape[0] < 2:
         return DensifyResult(path.copy(), 0, 0, 0, 0)
     out = [path[0]]
-    inserted = unprojected = kept = chord = 0
-    for a, b in zip(path[:-1], path[1:], strict=True):
+    inserted = unprojected = chord = 0
+    kept_edges = []
+    for index, (a, b) in enumerate(zip(path[:-1], path[1:], strict=True)):
         d = float(distance_fn(a, b[None, :])[0])
         n = int(np.ceil(d / max_step))
         # A short edge found in collision goes straight to the re-stepping below.
@@ -437,8 +440,9 @@ def densify_on_manifold(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: 
                 out.extend(step.configurations)
                 inserted += len(step.configurations)
             else:
-                kept += 1
+                kept_edges.append(index)
         else:
-            kept += 1
+            kept_edges.append(index)
         out.append(b)
-    return DensifyResult(np.vstack(out), inserted, unprojected, kept, chord)
+    return DensifyResult(np.vstack(out), inserted, unprojected, len(kept_edges), chord,
+                         tuple(kept_edges))

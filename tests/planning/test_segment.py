@@ -7,6 +7,7 @@ import pytest
 
 import ipd_drake.planning.cbirrt as cbirrt
 import ipd_drake.planning.segment as mut
+import ipd_drake.planning.smoothing as smoothing
 
 
 def _callables():
@@ -86,6 +87,30 @@ def test_an_edge_densification_cannot_put_on_the_manifold_fails_the_segment():
     assert kept > 0.1
     assert not outcomes[True].success
     assert "densification kept an edge" in outcomes[True].result.reason
+
+
+def test_a_kept_edge_at_an_off_manifold_root_does_not_fail_the_segment():
+    """An edge into a root off the circle (a KF point) leaves the manifold by necessity: no
+    replan changes that, so densification's keeping it does not count; kept edges elsewhere,
+    or at roots on the manifold, still do."""
+    def dense(kept):
+        return smoothing.DensifyResult(np.zeros((4, 2)), 0, 0, len(kept), 0, tuple(kept))
+
+    on = lambda q: abs(np.linalg.norm(q) - 1.0) < 1e-6  # noqa: E731
+    callables = dataclasses.replace(_callables(), within_fn=on)
+    path = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [-1.3, 0.0]])  # goal off the circle
+    assert mut.counted_kept_edges(dense([2]), path, callables) == 0
+    assert mut.counted_kept_edges(dense([0, 2]), path, callables) == 1
+    assert mut.counted_kept_edges(dense([1]), path, callables) == 1
+    on_path = path.copy()
+    on_path[-1] = [0.0, -1.0]
+    assert mut.counted_kept_edges(dense([2]), on_path, callables) == 1
+    start_off = path[::-1]
+    assert mut.counted_kept_edges(dense([0]), start_off, callables) == 0
+    one_edge = np.array([[1.0, 0.0], [-1.3, 0.0]])
+    assert mut.counted_kept_edges(dense([0]), one_edge, callables) == 0
+    no_within = _callables()
+    assert mut.counted_kept_edges(dense([2]), path, no_within) == 1
 
 
 def _length(path):
