@@ -556,6 +556,8 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
                                       reason)
 
     for it in range(max_iterations + 1):
+        if not active:
+            break
         stepping, residuals, rates, jacobians = [], [], [], []
         values, rates_of, all_jacobians = batch_rows([qs[k] for k in active])
         for i, (k, r, J) in enumerate(zip(active, values, all_jacobians, strict=True)):

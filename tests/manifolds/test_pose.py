@@ -268,6 +268,7 @@ def test_batched_projection_is_the_one_at_a_time_one_bit_for_bit(kinematics, rng
                 b.success, b.iterations, b.violation, b.reason)
             assert a.q.tobytes() == b.q.tobytes()
         reasons |= {r.reason for r in single}
+        assert mut.project_batch_to_tsr(starts[:0], c, kinematics, options=options) == []
     assert "" in reasons and len(reasons) >= 2  # converged and failed starts both seen
 
 

@@ -169,6 +169,19 @@ def test_compliant_points_are_collision_free(kinematics, orientation_demos, monk
     assert off["success_rate"].iloc[0] > 0.9 > 0.6 > rows["none"]["success_rate"]
 
 
+def test_batches_of_one_candidate(kinematics, orientation_demos):
+    """Candidates are projected a batch at a time: a batch whose candidates all collide
+    projects nothing (with batches of one, most of them at 0 % bias)."""
+    checker = mut.make_domain1_collision_checker()
+    constraint = mut.TsrConstraint(kinematics, mut.task_tsr("orientation"),
+                                   tolerance=(1e-3, 1e-3))
+    sampler = mut.make_biased_sampler(orientation_demos, kinematics, 0.0)
+    row = mut.run_bias_level("orientation", sampler, constraint, kinematics, points=8,
+                             rng=np.random.default_rng(2), checker=checker,
+                             options=mut.SamplingStudyOptions(batch_size=1))
+    assert row["compliant_points"] == 8 and row["candidates"] > 8 and not row["capped"]
+
+
 def test_glue_study_and_limits(kinematics):
     demos = generate_sawyer_pose_demonstrations("glue", rng=np.random.default_rng(0),
                                                 options=SHORT_DEMO, kinematics=kinematics)
