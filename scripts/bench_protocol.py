@@ -72,7 +72,8 @@ def export_revision(rev: str, where: Path) -> Path:
 
 
 def run_protocol(root: Path, out: Path, *, trials: int, workers: int, fields: dict,
-                 data: Path, test: bool) -> tuple[float, float, list[dict]]:
+                 data: Path, test: bool, extra: tuple[str, ...] = ()
+                 ) -> tuple[float, float, list[dict]]:
     """One ``evaluate pouring`` run of the code under ``root``; (wall s, CPU s of the command
     and its worker processes, trial rows)."""
     out.mkdir(parents=True)
@@ -87,6 +88,7 @@ def run_protocol(root: Path, out: Path, *, trials: int, workers: int, fields: di
     if test:
         command += ["--obstacle", "no", "--sampling", "biased", "--participants", "1",
                     "--ip-method", "KF", "OO"]
+    command += list(extra)
     env = dict(os.environ, PYTHONPATH=str(root), IPD_DRAKE_MODELS_DIR=str(root / "models"))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
@@ -100,8 +102,13 @@ def run_protocol(root: Path, out: Path, *, trials: int, workers: int, fields: di
         return wall, cpu, list(csv.DictReader(f))
 
 
-def summarize(label: str, wall: float, cpu_s: float, rows: list[dict], workers: int
-              ) -> list[str]:
+#: The calibration run: the fixed work of a run (worker start-up, the keyframe models' fits,
+#: the report) and three cheap trials (KF, no obstacle, biased, one per participant).
+CALIBRATION = ("--ip-method", "KF", "--obstacle", "no", "--sampling", "biased")
+
+
+def summarize(label: str, wall: float, cpu_s: float, rows: list[dict], workers: int,
+              fixed_cpu_s: float) -> list[str]:
     """The printed block of one setting."""
     n = len(rows)
     ok = lambda r: r["success"] in ("True", "true", "1")  # noqa: E731
@@ -119,9 +126,10 @@ def summarize(label: str, wall: float, cpu_s: float, rows: list[dict], workers: 
     out = [f"{label}: {n} trials in {wall:.0f} s wall ({fixed:.0f} s of it fixed) -> "
            f"{full:.1f} min for the {PROTOCOL_TRIALS}-trial protocol "
            f"(target {TARGET_MIN:g} min)",
-           f"    CPU {cpu_s:.0f} s (the command and its workers) -> "
-           f"{cpu_s * PROTOCOL_TRIALS / n / max(workers, 1) / 60.0:.1f} min on {workers} "
-           f"otherwise idle cores (every second of CPU scaled, the fixed part included)"]
+           f"    CPU {cpu_s:.0f} s (the command and its workers; {fixed_cpu_s:.0f} s fixed, "
+           f"from the calibration run) -> "
+           f"{cpu_full(cpu_s, fixed_cpu_s, n, workers):.1f} min on {workers} otherwise idle "
+           f"cores"]
     for key in sorted(cpu):
         out.append(f"    {key[0]} {key[1]:8s} {count[key]:4d} trials, "
                    f"{cpu[key]:7.1f} s planning ({100 * cpu[key] / max(total, 1e-9):4.1f} %)")
@@ -131,6 +139,13 @@ def summarize(label: str, wall: float, cpu_s: float, rows: list[dict], workers: 
     out.append("    success per row: " + ", ".join(
         f"{o}/{s}/{m} {sum(v)}/{len(v)}" for (o, s, m), v in sorted(rows_by.items())))
     return out
+
+
+def cpu_full(cpu_s: float, fixed_cpu_s: float, n: int, workers: int) -> float:
+    """Minutes of the whole protocol on ``workers`` otherwise idle cores, from a share's CPU:
+    the fixed part once, the trials' part scaled to the protocol's trials."""
+    fixed = min(fixed_cpu_s, cpu_s)
+    return (fixed + (cpu_s - fixed) * PROTOCOL_TRIALS / n) / max(workers, 1) / 60.0
 
 
 def main() -> int:
@@ -156,11 +171,18 @@ def main() -> int:
                             export_revision(args.baseline, where), args.stops[0][1]))
         print(f"pouring protocol share: {trials} trial(s) per row and participant, "
               f"--workers {args.workers}, data {args.data if args.data.is_dir() else 'synthetic'}")
+        _, fixed_cpu, calibration = run_protocol(
+            REPO, where / "calibration", trials=1, workers=args.workers, fields={},
+            data=args.data, test=args.test, extra=() if args.test else CALIBRATION)
+        fixed_cpu -= sum(float(r["planning_time_s"]) for r in calibration)
+        print(f"calibration: {len(calibration)} cheap trial(s); fixed CPU of a run "
+              f"{fixed_cpu:.1f} s", flush=True)
         for i, (label, root, fields) in enumerate(runs):
             wall, cpu, rows = run_protocol(root, where / f"run_{i}", trials=trials,
-                                      workers=args.workers, fields=fields, data=args.data,
-                                      test=args.test)
-            print("\n".join(summarize(label, wall, cpu, rows, args.workers)), flush=True)
+                                           workers=args.workers, fields=fields,
+                                           data=args.data, test=args.test)
+            print("\n".join(summarize(label, wall, cpu, rows, args.workers, fixed_cpu)),
+                  flush=True)
         if args.keep:
             shutil.copytree(where, args.keep, dirs_exist_ok=True)
     finally:
