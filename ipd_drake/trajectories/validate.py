@@ -154,7 +154,11 @@ def _collision_configurations(Q: np.ndarray, times: np.ndarray, segment: np.ndar
     j = 0
     # The greedy scan in floats (the same comparisons as on the arrays: |c_k - c_j| >= step in
     # some coordinate, or another segment), one candidate at a time: most are one or two apart.
-    C = candidates.tolist()
+    # One flat list of floats (untracked by the garbage collector: a list per row would be
+    # thousands of live containers, and the collections they trigger in a trial's process
+    # cost more than the scan).
+    flat = candidates.ravel().tolist()
+    nq = candidates.shape[1]
     owners = owner.tolist()
     while j < M:
         chosen.append(j)
@@ -162,10 +166,10 @@ def _collision_configurations(Q: np.ndarray, times: np.ndarray, segment: np.ndar
             break
         # the next candidate not within step of candidate j: a new segment, the last sample,
         # or one step away
-        cj, oj = C[j], owners[j]
+        cj, oj = flat[j * nq:(j + 1) * nq], owners[j]
         k = j + 1
-        while k < M and owners[k] == oj and not any(abs(a - b) >= step
-                                                     for a, b in zip(C[k], cj, strict=True)):
+        while k < M and owners[k] == oj and not any(
+                abs(a - b) >= step for a, b in zip(flat[k * nq:(k + 1) * nq], cj, strict=True)):
             k += 1
         j = k if k < M else M - 1
     chosen = np.array(chosen, dtype=np.int64)

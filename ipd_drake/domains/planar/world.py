@@ -215,7 +215,9 @@ class DisjointSegmentsConstraint:
         if h is not None:
             tx, ty, pi = h.target_x, h.target_y, math.pi
             heading = []
-            for xi, yi, ti in Q.tolist():
+            # columns as flat lists of floats (a list per row would be thousands of live
+            # containers for the garbage collector)
+            for xi, yi, ti in zip(x.tolist(), y.tolist(), Q[:, 2].tolist(), strict=True):
                 a = ti - math.atan2(ty - yi, tx - xi)
                 heading.append(a if -pi < a <= pi else pi - (pi - a) % _TWO_PI)
             columns.append(np.array(heading))
