@@ -45,6 +45,9 @@ SHARED = next((p for p in (REPO.parent / "shared" / "data", REPO.parents[1] / "s
                if p.is_dir()), REPO.parent / "shared" / "data")
 PROTOCOL_TRIALS = 900  # 3 participants x 12 rows x 25 trials
 TARGET_MIN = 15.0
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_speed import export_revision  # noqa: E402  (the same export as the speed goals)
+
 #: Early-stop settings: name -> the planner fields a --config file sets.
 STOP_FIELDS = {"approach": "approach_stall_iterations", "one-tree": "one_tree_stall_iterations",
                "both-trees": "stall_iterations"}
@@ -59,16 +62,6 @@ def parse_stop(text: str) -> tuple[str, dict]:
         raise argparse.ArgumentTypeError(
             f"--stops: {text!r} is not off or KIND:N with KIND in {sorted(STOP_FIELDS)}")
     return text, {STOP_FIELDS[kind]: int(n)}
-
-
-def export_revision(rev: str, where: Path) -> Path:
-    """``git archive rev`` of this repository, unpacked into ``where``."""
-    folder = where / f"rev_{rev}"
-    folder.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True,
-                             capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
-    return folder
 
 
 def run_protocol(root: Path, out: Path, *, trials: int, workers: int, fields: dict,
