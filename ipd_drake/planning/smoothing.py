@@ -270,7 +270,9 @@ def elastic_shorten(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: Stee
     accepted change strictly shortens the path, so the result is never longer than the input.
     Waypoints whose two edges are longer than the chord by at most ``min_gain`` are left
     alone. Passes stop when one saves at most ``min_gain`` or 0.1 % of the length, or after
-    ``max_passes``; no random draws, no clock.
+    ``max_passes``; no random draws, no clock. A waypoint that could not move is not tried
+    again while it and its neighbours stay as they are (the callables are deterministic: the
+    same three waypoints give the same answer).
 
     Args:
         path: (M, nq) waypoints, ends kept bitwise.
@@ -283,12 +285,17 @@ def elastic_shorten(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: Stee
     path = np.array(path, dtype=float)
     pts = list(path)
     passes = moved = removed = 0
+    stuck: set[bytes] = set()  # (a, q, b) triples, by their bytes, where q could not move
     while passes < max_passes and len(pts) >= 3:
         passes += 1
         gain = 0.0
         k = 1
         while k < len(pts) - 1:
             a, q, b = pts[k - 1], pts[k], pts[k + 1]
+            triple = a.tobytes() + q.tobytes() + b.tobytes()
+            if triple in stuck:
+                k += 1
+                continue
             d = np.asarray(distance_fn(q, np.stack([a, b])), dtype=float)
             old = float(d[0] + d[1])
             chord = float(distance_fn(a, b[None, :])[0])
@@ -317,6 +324,8 @@ def elastic_shorten(path: np.ndarray, *, distance_fn: DistanceFn, steer_fn: Stee
                     gain += old - new
                     moved += 1
                     break
+            else:
+                stuck.add(triple)
             k += 1
         if not gain > max(min_gain, 1e-3 * path_length(np.vstack(pts), distance_fn)):
             break

@@ -32,6 +32,12 @@ rule: no coordinate moves more than edge_step between two checked points). ``are
 checks many configurations at once (the re-validation of a timed trajectory): the known ones
 from memory, the others in one ``CheckConfigsCollisionFree`` call on the calling thread.
 
+Known edges. The callables also remember the verdict of every edge they have checked (by the
+bytes of its ends, in order, and its step): a post-processing checks again edges the planner
+or an earlier pass checked (densification checks every edge of a path whose pieces the
+smoothing checked). Both memories are exact (the checker is deterministic) and emptied
+together (``is_valid_fn.forget``).
+
 Adjacent links. Drake filters every parent/child pair joined by a joint and every pair within a
 welded group (world-welded environment bodies count as welded to the robot base), nothing else:
 ``right_l0``/``right_l2`` and other near-adjacent pairs are checked (see
@@ -272,6 +278,9 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
     # Collision verdicts of the configurations checked so far, by the bytes of q (see the
     # module: known configurations); emptied when full.
     known: dict[bytes, bool] = {}
+    # Verdicts of the edges checked so far, by the bytes of their ends and the step (None: the
+    # checker's): a post-processing re-checks edges the planner or an earlier pass checked.
+    known_edges: dict[tuple, bool] = {}
 
     def as_q(q, name: str) -> np.ndarray:
         # Shape errors are programming errors: raise. (Drake would abort through SystemExit.)
@@ -325,6 +334,11 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
     def search_edge_valid_fn(q1, q2) -> bool:
         return edge_valid(as_q(q1, "q1"), as_q(q2, "q2"), search_step)
 
+    def remember_edge(key: tuple, free: bool) -> None:
+        if len(known_edges) >= _KNOWN_CAPACITY:
+            known_edges.clear()
+        known_edges[key] = free
+
     def edge_valid(q1: np.ndarray, q2: np.ndarray, step: float | None) -> bool:
         # step None: the checker's edge step (Drake's own edge check where it applies).
         counters.edge_checks += 1
@@ -335,6 +349,16 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
         free1, free2 = known.get(key1), known.get(key2)
         if free1 is False or free2 is False:
             return False  # Drake's edge check checks both ends
+        edge_key = (key1, key2, step)
+        free = known_edges.get(edge_key)
+        if free is not None:
+            return free
+        free = edge_verdict(q1, q2, key1, key2, free1, free2, step)
+        remember_edge(edge_key, free)
+        return free
+
+    def edge_verdict(q1: np.ndarray, q2: np.ndarray, key1: bytes, key2: bytes, free1, free2,
+                     step: float | None) -> bool:
         counters.edge_collision_checks += 1
         q1_full, q2_full = full(q1), full(q2)
         if free1 is None and free2 is None and not by_max and step is None:
@@ -420,9 +444,14 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
         return rng.uniform(lower, upper)
 
     is_valid_fn.batch = are_valid_fn  # found by the re-validation (trajectories.executable)
-    # Forgets the known configurations: for a caller that changes the checker's geometry
-    # (padding, added shapes), after which the remembered verdicts are not the checker's.
-    is_valid_fn.forget = known.clear
+    # Forgets the known configurations and edges: for a caller that changes the checker's
+    # geometry (padding, added shapes), after which the remembered verdicts are not the
+    # checker's.
+    def forget() -> None:
+        known.clear()
+        known_edges.clear()
+
+    is_valid_fn.forget = forget
     return PlannerPrimitives(sample_fn=sample_fn, distance_fn=euclidean_distance,
                          steer_fn=euclidean_steer, project_fn=project_fn,
                          is_valid_fn=is_valid_fn, is_edge_valid_fn=is_edge_valid_fn,

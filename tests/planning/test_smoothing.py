@@ -180,6 +180,31 @@ def test_elastic_shortening_pulls_a_bent_path_taut_on_the_circle():
     assert result.num_moved > 0
 
 
+def test_elastic_shortening_does_not_retry_a_waypoint_that_could_not_move():
+    """A waypoint whose moves all failed is not tried again while it and its neighbours stay
+    as they are: the same path as trying it every pass, with fewer projections."""
+    def valid(q):
+        return np.linalg.norm(q - np.array([1.0, 0.0])) > 0.5
+
+    def edge_valid(a, b):
+        return all(valid(q) for q in np.linspace(a, b, 20))
+
+    calls = []
+
+    def project(q):
+        calls.append(np.array(q))
+        return q
+
+    path = np.array([[0.0, 0.0], [0.3, 0.45], [0.6, 0.9], [1.0, 0.95], [1.4, 0.9],
+                     [1.7, 0.45], [2.0, 0.0]])
+    kwargs = dict(distance_fn=cbirrt.euclidean_distance, steer_fn=cbirrt.euclidean_steer,
+                  is_valid_fn=valid, is_edge_valid_fn=edge_valid, step_size=0.3, max_passes=30)
+    result = mut.elastic_shorten(path, project_fn=project, **kwargs)
+    assert result.passes >= 2
+    assert len({q.tobytes() for q in calls}) == len(calls)  # no candidate projected twice
+    assert all(edge_valid(a, b) for a, b in zip(result.path[:-1], result.path[1:]))
+
+
 def test_elastic_shortening_keeps_clear_of_an_obstacle():
     def valid(q):
         return np.linalg.norm(q - np.array([1.0, 0.0])) > 0.5

@@ -162,6 +162,24 @@ def test_known_free_and_colliding_configurations(prims, checker):
     assert prims.counters.config_checks > 0
 
 
+def test_a_checked_edge_is_remembered_with_its_verdict(checker, kinematics, constraint):
+    """An edge checked again (same ends, in order) is answered from memory with the verdict
+    the checker gave; forget() drops the edges too."""
+    prims = mut.make_primitives(checker, kinematics, constraint, step_size=0.2)
+    counters = prims.counters
+    q_free = Q_ZERO + 0.2
+    for q1, q2, expected in ((Q_ZERO, q_free, True), (Q_EDGE_A, Q_EDGE_B, False)):
+        assert prims.is_edge_valid_fn(q1, q2) is expected
+        checks = counters.edge_collision_checks
+        assert prims.is_edge_valid_fn(q1, q2) is expected
+        assert counters.edge_collision_checks == checks  # from memory
+    assert prims.is_edge_valid_fn(q_free, Q_ZERO)  # reversed: another edge, checked
+    assert counters.edge_collision_checks == checks + 1
+    prims.is_valid_fn.forget()
+    assert not prims.is_edge_valid_fn(Q_EDGE_A, Q_EDGE_B)
+    assert counters.edge_collision_checks == checks + 2
+
+
 def test_forget_drops_the_known_verdicts(checker, kinematics, constraint):
     """After the checker's geometry changes (here: a padding), remembered verdicts are not
     the checker's until forgotten."""
