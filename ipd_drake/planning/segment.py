@@ -322,9 +322,22 @@ def _plan_without_detour(start: np.ndarray, goal: np.ndarray, callables: Segment
     return best
 
 
+@dataclasses.dataclass
+class PostProcessed:
+    """Outcome of :func:`post_process`."""
+
+    # (M', nq) the post-processed path (ends kept bitwise).
+    path: np.ndarray
+    # Edges densification kept as they were (off the manifold: their projected pieces were
+    # not collision-free); plan_segment plans such a segment again
+    # (SmoothingOptions.fail_on_kept_edges).
+    num_edges_kept: int
+
+
 def post_process(path: np.ndarray, callables: SegmentCallables, *, planner: SegmentPlanner,
-                 smoothing: SmoothingOptions, rng: np.random.Generator) -> np.ndarray:
-    """A planned path shortcut-smoothed, shortened and densified as ``smoothing`` says.
+                 smoothing: SmoothingOptions, rng: np.random.Generator) -> PostProcessed:
+    """A planned path shortcut-smoothed, shortened and densified as ``smoothing`` says (what
+    :func:`plan_segment` does to one plan).
 
     Args:
         path: (M, nq) a successful plan's path (ends kept bitwise).
@@ -334,9 +347,10 @@ def post_process(path: np.ndarray, callables: SegmentCallables, *, planner: Segm
         rng: the source of the shortcuts' draws.
 
     Returns:
-        (M', nq) the post-processed path.
+        A PostProcessed.
     """
-    return _post_process(path, callables, planner=planner, smoothing=smoothing, rng=rng)[0]
+    return PostProcessed(*_post_process(path, callables, planner=planner, smoothing=smoothing,
+                                        rng=rng))
 
 
 def _post_process(path: np.ndarray, callables: SegmentCallables, *, planner: SegmentPlanner,
