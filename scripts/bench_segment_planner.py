@@ -436,11 +436,15 @@ def print_summary(rows: dict, args, variant: str) -> dict | None:
                 success_ok=all(ours["successes"] >= t["successes"] for t in others.values()))
     if others:
         best = min(others, key=lambda o: others[o]["median_all"])
+        # at the time limit the best OMPL planner failed most runs: its true median (and so
+        # the ratio) is at least that
         goal.update(best=best, best_s=others[best]["median_all"],
+                    at_limit=others[best]["median_all"] >= args.time_limit,
                     ratio_plan=others[best]["median_all"] / ours["median_all"],
                     ratio_total=others[best]["median_all"] / ours["median_total_all"])
+        bound = ">= " if goal["at_limit"] else ""
         print(f"goal: ours incl. post-processing >= 10x faster than the best OMPL planner "
-              f"({best}): {goal['ratio_total']:.1f}x, "
+              f"({best}): {bound}{goal['ratio_total']:.1f}x, "
               f"{'met' if goal['ratio_total'] >= 10 else 'NOT met'}; post-processing <= "
               f"planning: {'met' if goal['post_ok'] else 'NOT met'}; success >= every OMPL "
               f"planner's: {'met' if goal['success_ok'] else 'NOT met'}")
@@ -460,10 +464,14 @@ def print_goals(goals: list[dict], args) -> None:
           f"{'post<=plan':>10}  success ours / OMPL")
     for g in goals:
         success = ", ".join(f"{o} {v}" for o, v in g["others"].items())
+        bound = ">=" if g["at_limit"] else ""
         print(f"{g['variant']:<14} {g['plan']:>11.4f} {g['post']:>8.4f} {g['total']:>8.4f} "
-              f"{g['best']:<20} {g['best_s']:>7.3f} {g['ratio_plan']:>9.1f}x "
-              f"{g['ratio_total']:>10.1f}x {'yes' if g['post_ok'] else 'no':>10}  "
+              f"{g['best']:<20} {g['best_s']:>7.3f} {bound:>3}{g['ratio_plan']:>6.1f}x "
+              f"{bound:>3}{g['ratio_total']:>7.1f}x {'yes' if g['post_ok'] else 'no':>10}  "
               f"{g['success']} / {success}")
+    if any(g["at_limit"] for g in goals):
+        print("(>=: the best OMPL planner's median is the time limit, it failed most runs; "
+              "the ratio is at least that)")
     met = all(g["ratio_total"] >= 10 and g["post_ok"] and g["success_ok"] for g in goals)
     print(f"goal (>= 10x incl. post-processing, post <= planning, success >= OMPL's, every "
           f"variant): {'met' if met else 'NOT met'}")
