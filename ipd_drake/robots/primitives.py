@@ -278,8 +278,8 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
     # Collision verdicts of the configurations checked so far, by the bytes of q (see the
     # module: known configurations); emptied when full.
     known: dict[bytes, bool] = {}
-    # Verdicts of the edges checked so far, by the bytes of their ends and the step (None: the
-    # checker's): a post-processing re-checks edges the planner or an earlier pass checked.
+    # Verdicts of the edges checked so far, by the bytes of their ends and the step they were
+    # checked at: a post-processing re-checks edges the planner or an earlier pass checked.
     known_edges: dict[tuple, bool] = {}
 
     def as_q(q, name: str) -> np.ndarray:
@@ -349,7 +349,8 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
         free1, free2 = known.get(key1), known.get(key2)
         if free1 is False or free2 is False:
             return False  # Drake's edge check checks both ends
-        edge_key = (key1, key2, step)
+        # the step the edge is checked at (the checker's may change: set_edge_step_size)
+        edge_key = (key1, key2, edge_step_size() if step is None else step)
         free = known_edges.get(edge_key)
         if free is not None:
             return free

@@ -178,6 +178,13 @@ def test_a_checked_edge_is_remembered_with_its_verdict(checker, kinematics, cons
     prims.is_valid_fn.forget()
     assert not prims.is_edge_valid_fn(Q_EDGE_A, Q_EDGE_B)
     assert counters.edge_collision_checks == checks + 2
+    step = checker.edge_step_size()
+    try:  # another edge step on the checker: the edge is checked at it, not remembered
+        checker.set_edge_step_size(0.5 * step)
+        assert prims.is_edge_valid_fn(Q_ZERO, q_free)
+        assert counters.edge_collision_checks == checks + 3
+    finally:
+        checker.set_edge_step_size(step)
 
 
 def test_forget_drops_the_known_verdicts(checker, kinematics, constraint):
