@@ -47,7 +47,9 @@ import numpy as np
 from ipd_drake.manifolds.constraints import (
     ProjectionOptions,
     ProjectionResult,
+    clip_ufunc,
     project,
+    project_batch_unchecked,
     wrap_angle,
 )
 from ipd_drake.manifolds.tsr import DIMENSION_NAMES, Tsr, TsrSet
@@ -164,6 +166,19 @@ class TsrResidual:
         """The rate matrix of :meth:`value_and_rate` as rows of floats."""
         out, _, rpy = self._lists(X_WE_matrix)
         return self.tsr.rate_rows(out, rpy, X_WE_matrix, self.rows)
+
+    def batch_evaluations(self, X_WE_matrices: np.ndarray) -> list[tuple]:
+        """The TSR's evaluation (:meth:`~ipd_drake.manifolds.tsr.Tsr.displacement_lists`) of
+        every pose of a (B, 4, 4) stack, the pose products stacked; :meth:`value_rows_of` and
+        :meth:`rate_rows_of` turn one into :meth:`value_rows` and :meth:`rate_rows`."""
+        return self.tsr.displacement_lists_batch(X_WE_matrices)
+
+    def value_rows_of(self, evaluation: tuple) -> list[float]:
+        d = evaluation[0]
+        return [d[i] for i in self.rows]
+
+    def rate_rows_of(self, evaluation: tuple, X_WE_matrix: np.ndarray) -> list[list[float]]:
+        return self.tsr.rate_rows(evaluation[0], evaluation[2], X_WE_matrix, self.rows)
 
     # band form: the displacement coordinates of the bounded rows, within the TSR's bounds
     @property
@@ -461,6 +476,8 @@ class FrameConstraint:
         self._X_WE_matrix = None
         # The inner loop's kinematics (resolved frames, no validation), when the kinematics
         # has it (a FrameKinematics); else the public calls.
+        self._pose_and_jacobian_matrix = getattr(kinematics, "pose_and_jacobian_unchecked",
+                                                 None)
         if hasattr(kinematics, "pose_matrix_unchecked"):
             self._pose_matrix = kinematics.pose_matrix_unchecked
             self._jacobian_matrix = kinematics.jacobian_unchecked
@@ -471,6 +488,8 @@ class FrameConstraint:
                 F, q, measured_in=A))
         self._rows_fast = all(hasattr(r, "value_rows") and hasattr(r, "rate_rows")
                               for r in residuals)
+        if not self._rows_fast:  # the batched projection then goes start by start
+            self.batch_rows_unchecked = None
 
     @property
     def ambient_dim(self) -> int:
@@ -536,6 +555,59 @@ class FrameConstraint:
         else:
             rate = np.vstack([r.value_and_rate(M)[1] for r in self.residuals])
         return rate @ J
+
+    def batch_rows_unchecked(self, qs: Sequence[np.ndarray]):
+        """The factors of :meth:`value_unchecked` and :meth:`jacobian_unchecked` at every q of
+        ``qs`` (validated), for the batched projection
+        (:func:`~ipd_drake.manifolds.constraints.project_batch_unchecked`).
+
+        Returns:
+            (values, rates_of, jacobians): the residual rows of each q (codim floats),
+            ``rates_of(i)`` the rate rows of q i (codim lists of 6 floats; computed when asked,
+            a converged start needs none) and J_AF of each q (6, nq), so that
+            ``np.array(values[i])`` is the value and ``np.array(rates_of(i)).reshape(codim, 6)
+            @ jacobians[i]`` the Jacobian, bit for bit. Forward kinematics runs once per q for
+            both; the residuals' pose arithmetic is stacked where they offer
+            ``batch_evaluations`` (a :class:`TsrResidual`).
+        """
+        frame, measured_in = self.frame, self.measured_in
+        poses, jacobians = [], []
+        both = self._pose_and_jacobian_matrix
+        if both is not None:
+            for q in qs:
+                M, J = both(frame, measured_in, q)
+                poses.append(M)
+                jacobians.append(J)
+        else:
+            for q in qs:
+                poses.append(self._pose_matrix(frame, measured_in, q))
+                jacobians.append(self._jacobian_matrix(frame, measured_in, q))
+        self._key = None  # the kinematics moved on from the cached pose
+        # The poses stacked in their own layout (Drake's are column-major): every item of a
+        # stacked matmul is then the call one pose makes.
+        stacked = (np.stack([M.T for M in poses]).transpose(0, 2, 1)
+                   if all(M.flags.f_contiguous for M in poses) else None)
+        values = [[] for _ in qs]
+        plans = []  # per residual: its evaluations of every pose, or None
+        for r in self.residuals:
+            if stacked is not None and hasattr(r, "batch_evaluations"):
+                evaluations = r.batch_evaluations(stacked)
+                for i, e in enumerate(evaluations):
+                    values[i] += r.value_rows_of(e)
+                plans.append((r, evaluations))
+            else:
+                for i, M in enumerate(poses):
+                    values[i] += r.value_rows(M)
+                plans.append((r, None))
+
+        def rates_of(i: int) -> list[list[float]]:
+            rows = []
+            for r, evaluations in plans:
+                rows += (r.rate_rows(poses[i]) if evaluations is None
+                         else r.rate_rows_of(evaluations[i], stacked[i]))
+            return rows
+
+        return values, rates_of, jacobians
 
     def value_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Both at once (one residual evaluation)."""
@@ -614,6 +686,22 @@ class TsrConstraint(FrameConstraint):
                          name=name or "+".join(t.name for t in tsrs if t.name))
         if self.codim == 0:
             _logger.warning(f"{self!r}: every row of the TSR(s) is free (codim 0)")
+
+
+def project_batch_to_tsr(starts, constraint, kinematics, *,
+                         options: ProjectionOptions | None = None) -> list[ProjectionResult]:
+    """:func:`project_to_tsr` of every row of ``starts`` (M, nq), the same results bit for bit,
+    iterated together (:func:`ipd_drake.manifolds.constraints.project_batch_unchecked`)."""
+    lower, upper = kinematics.lower, kinematics.upper
+    nq = constraint.ambient_dim
+    prepared = []
+    for q0 in starts:
+        q = clip_ufunc(kinematics.validate(q0), lower, upper)
+        if q.shape != (nq,):
+            raise ValueError(f"q0 must have shape ({nq},), got {q.shape}")
+        prepared.append(q)
+    return project_batch_unchecked(prepared, constraint, options=options, lower=lower,
+                                   upper=upper)
 
 
 def project_to_tsr(q0: np.ndarray, constraint, kinematics, *,

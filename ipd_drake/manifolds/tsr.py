@@ -81,6 +81,24 @@ def angle_band_residual(angle: float, lower: float, upper: float) -> float:
     return 0.0
 
 
+def _angle_residuals(rows, angles) -> list[float]:
+    """:func:`angle_band_residual` of three angles against the row plans of a :class:`Tsr`
+    (None: free; else (centre, half-width)), the same numbers without the calls."""
+    out = [0.0, 0.0, 0.0]
+    for k, plan in enumerate(rows):
+        if plan is None:
+            continue
+        centre, half = plan
+        d = angles[k] - centre
+        if not -math.pi < d <= math.pi:  # wrap_angle's formula
+            d = math.pi - (math.pi - d) % _TWO_PI
+        if d > half:
+            out[k] = d - half
+        elif d < -half:
+            out[k] = d + half
+    return out
+
+
 def rpy_from_rotation_matrix(R: np.ndarray) -> tuple[float, float, float]:
     """Drake's roll-pitch-yaw (|pitch| <= pi/2) of a (3, 3) rotation matrix, in plain floats.
 
@@ -202,6 +220,17 @@ class Tsr:
         self._lo = lo.tolist()
         self._hi = hi.tolist()
         self._any_rotation_bounded = bool(self._bounded[3:].any())
+        # The inner loop's row plans (the numbers angle_band_residual computes, ahead):
+        # (row, lower, upper) of the bounded translation rows (a free row's displacement is 0
+        # whatever the value), and per angle row None (free) or (centre, half-width).
+        self._translation_rows = [(i, self._lo[i], self._hi[i]) for i in range(3)
+                                  if self._bounded[i]]
+        self._angle_rows = []
+        for k in range(3):
+            lower, upper = self._lo[3 + k], self._hi[3 + k]
+            width = upper - lower
+            self._angle_rows.append(None if width >= _FREE_ANGLE_WIDTH
+                                    else (0.5 * (lower + upper), 0.5 * width))
 
     @classmethod
     def from_xyzrpy(cls, xyzrpy_WT: Sequence[float], bounds, *,
@@ -261,14 +290,28 @@ class Tsr:
         H = self._H_TW @ X_WE_matrix
         if not self._H_EEp_is_identity:
             H = H @ self._H_EEp
-        (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H.tolist()
-        lo, hi = self._lo, self._hi
+        return self._displacement_from_rows(H.tolist())
+
+    def displacement_lists_batch(self, X_WE_matrices: np.ndarray) -> list[tuple]:
+        """:meth:`displacement_lists` of every pose of a (B, 4, 4) stack: the same numbers
+        (the two pose products are one stacked matmul each, the same BLAS call per item when
+        the items have the layout of one pose, e.g. Drake's column-major matrices)."""
+        H = self._H_TW @ X_WE_matrices
+        if not self._H_EEp_is_identity:
+            H = H @ self._H_EEp
+        return [self._displacement_from_rows(rows) for rows in H.tolist()]
+
+    def _displacement_from_rows(self, H_rows: list) -> tuple:
+        # The scalar core of displacement_lists, from the rows of X_TE' (nested lists).
+        (r00, _r01, r02, x), (r10, r11, r12, y), (r20, r21, r22, z), _ = H_rows
         out = [0.0] * 6
-        for i, v in enumerate((x, y, z)):
-            if v > hi[i]:
-                out[i] = v - hi[i]
-            elif v < lo[i]:
-                out[i] = v - lo[i]
+        p = (x, y, z)
+        for i, lower, upper in self._translation_rows:
+            v = p[i]
+            if v > upper:
+                out[i] = v - upper
+            elif v < lower:
+                out[i] = v - lower
         rpy = (0.0, 0.0, 0.0)
         if self._any_rotation_bounded:
             c = math.hypot(r00, r10)
@@ -278,12 +321,11 @@ class Tsr:
             else:
                 roll, yaw = math.atan2(r21, r22), math.atan2(r10, r00)
             rpy = (roll, pitch, yaw)
-            d = [angle_band_residual(a, lo[3 + k], hi[3 + k]) for k, a in enumerate(rpy)]
+            d = _angle_residuals(self._angle_rows, rpy)
             if d[0] or d[1] or d[2]:
                 # The other representation of the same rotation may be closer to the bounds.
                 alt = (wrap_angle(roll + math.pi), math.pi - pitch, wrap_angle(yaw + math.pi))
-                d_alt = [angle_band_residual(a, lo[3 + k], hi[3 + k])
-                         for k, a in enumerate(alt)]
+                d_alt = _angle_residuals(self._angle_rows, alt)
                 if (d_alt[0] ** 2 + d_alt[1] ** 2 + d_alt[2] ** 2
                         < d[0] ** 2 + d[1] ** 2 + d[2] ** 2):
                     d, rpy = d_alt, alt
@@ -345,11 +387,12 @@ class Tsr:
                     if abs(cp) < _GIMBAL_COS:  # gimbal lock: keep the rates finite
                         cp = math.copysign(_GIMBAL_COS, cp)
                     sy, cy = math.sin(yaw), math.cos(yaw)
-                    N = ((cy / cp, sy / cp, 0.0), (-sy, cy, 0.0),
-                         (cy * sp / cp, sy * sp / cp, 1.0))
-                    rot_rows = [[n[0] * R[0][j] + n[1] * R[1][j] + n[2] * R[2][j]
-                                 for j in range(3)] + [0.0, 0.0, 0.0] for n in N]
-                out.append(rot_rows[i - 3])
+                    rot_rows = ((cy / cp, sy / cp, 0.0), (-sy, cy, 0.0),
+                                (cy * sp / cp, sy * sp / cp, 1.0))  # N, made rows on demand
+                n0, n1, n2 = rot_rows[i - 3]
+                (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = R
+                out.append([n0 * a0 + n1 * b0 + n2 * c0, n0 * a1 + n1 * b1 + n2 * c1,
+                            n0 * a2 + n1 * b2 + n2 * c2, 0.0, 0.0, 0.0])
         return out
 
     def displacement(self, X_WE: RigidTransform) -> np.ndarray:

@@ -152,23 +152,26 @@ def _collision_configurations(Q: np.ndarray, times: np.ndarray, segment: np.ndar
     M = len(rows)
     chosen = []
     j = 0
-    window = 16
+    # The greedy scan in floats (the same comparisons as on the arrays: |c_k - c_j| >= step in
+    # some coordinate, or another segment), one candidate at a time: most are one or two apart.
+    # One flat list of floats (untracked by the garbage collector: a list per row would be
+    # thousands of live containers, and the collections they trigger in a trial's process
+    # cost more than the scan).
+    flat = candidates.ravel().tolist()
+    nq = candidates.shape[1]
+    owners = owner.tolist()
     while j < M:
         chosen.append(j)
         if j == M - 1:
             break
         # the next candidate not within step of candidate j: a new segment, the last sample,
         # or one step away
-        nxt, lo = -1, j + 1
-        while nxt < 0 and lo < M:
-            hi = min(M, lo + window)
-            far = ((np.abs(candidates[lo:hi] - candidates[j]).max(axis=1) >= step)
-                   | (owner[lo:hi] != owner[j]))
-            hits = np.flatnonzero(far)
-            if hits.size:
-                nxt = lo + int(hits[0])
-            lo = hi
-        j = nxt if nxt >= 0 else M - 1
+        cj, oj = flat[j * nq:(j + 1) * nq], owners[j]
+        k = j + 1
+        while k < M and owners[k] == oj and not any(
+                abs(a - b) >= step for a, b in zip(flat[k * nq:(k + 1) * nq], cj, strict=True)):
+            k += 1
+        j = k if k < M else M - 1
     chosen = np.array(chosen, dtype=np.int64)
     dt = np.diff(times)
     i, p, n = rows[chosen, 0], rows[chosen, 1], rows[chosen, 2]
@@ -188,7 +191,8 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
         limits: every coordinate's limits.
         options: collision resolution and tolerances.
         wrap_fn: maps a sample to the configuration the checks take (e.g. a heading wrapped to
-            (-pi, pi]); the identity when None.
+            (-pi, pi]); the identity when None. A ``wrap_fn.batch`` (the same map on a
+            (M, nq) array) is used when it has one.
 
     Returns:
         A ValidationResult; success=False names the first failing check.
@@ -226,7 +230,16 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
         reason = _limit_failure(name, share, at, limits.names, options.limit_tolerance)
         if reason:
             return result(reason)
-    W = Q if wrap_fn is None else np.array([wrap_fn(q) for q in Q]).reshape(Q.shape)
+    wrap_rows = None
+    if wrap_fn is not None:
+        batch_wrap = getattr(wrap_fn, "batch", None)  # the same map on a (M, nq) array
+
+        def wrap_rows(C: np.ndarray) -> np.ndarray:
+            if batch_wrap is not None:
+                return batch_wrap(C)
+            return np.array([wrap_fn(q) for q in C]).reshape(C.shape)
+
+    W = Q if wrap_rows is None else wrap_rows(Q)
     # Sample i belongs to segment[i]; a boundary sample (an intersection point) inside the
     # trajectory also to the segment it starts.
     boundary = np.isin(np.round(times * 1e9).astype(np.int64),
@@ -259,8 +272,8 @@ def validate_trajectory(trajectory: TimedTrajectory, checks: Sequence[SegmentChe
     for k in np.unique(owner):  # segments in order (owner is non-decreasing)
         rows = np.flatnonzero(owner == k)
         C = _interpolated(Q, chosen[rows])
-        if wrap_fn is not None:
-            C = np.array([wrap_fn(q) for q in C]).reshape(C.shape)
+        if wrap_rows is not None:
+            C = wrap_rows(C)
         batch = checks[k].are_valid_fn
         if batch is not None:
             free = np.asarray(batch(C), dtype=bool)

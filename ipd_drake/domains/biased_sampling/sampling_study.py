@@ -75,12 +75,14 @@ from ipd_drake.lfd.importers import load_demonstrations
 from ipd_drake.lfd.keyframes import ConfigurationKde
 from ipd_drake.lfd.samplers import BiasedSampler, IdentityFeatureMap, UniformJointSampler
 from ipd_drake.manifolds.constraints import ProjectionOptions
-from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
+from ipd_drake.manifolds.pose import TsrConstraint, project_batch_to_tsr, project_to_tsr
 from ipd_drake.robots.sawyer import SawyerKinematics
 from ipd_drake.robots.scenes import penetration_prefilter
 
 _logger = logging.getLogger(__name__)
 
+#: ``np.all`` of a bool array without its Python wrappers (the study's loop).
+_all = np.logical_and.reduce
 #: The published format of the authors' Domain I recordings.
 PUBLISHED_FORMAT = "cairo_sawyer"
 
@@ -332,21 +334,32 @@ def run_bias_level(task: str, sampler: BiasedSampler, constraint: TsrConstraint,
     t0 = time.perf_counter()
     while compliant < points:
         Q, from_kde = sampler.sample_with_sources(rng, int(options.batch_size))
+        biased_flags = from_kde.tolist()
+        # The batch's candidate checks, then its projections together (the same results as
+        # one at a time; only the batch that reaches the N-th point does work past it).
+        passed = [not ((check_kde if biased else check_uniform)
+                       and (colliding(q) or not checker.CheckConfigCollisionFree(q=q)))
+                  for q, biased in zip(Q, biased_flags, strict=True)]
+        projected = iter(project_batch_to_tsr([q for q, ok in zip(Q, passed, strict=True) if ok],
+                                              constraint, kinematics, options=projection))
         before = compliant
-        for q, biased in zip(Q, from_kde.tolist(), strict=True):
+        for biased, ok in zip(biased_flags, passed, strict=True):
             candidates += 1
             kde_candidates += biased
-            if (check_kde if biased else check_uniform) \
-                    and (colliding(q) or not checker.CheckConfigCollisionFree(q=q)):
+            if not ok:
                 if candidates >= max_candidates:
                     capped = True
                     break
                 continue
-            result = project_to_tsr(q, constraint, kinematics, options=projection)
+            result = next(projected)
             iterations += result.iterations
-            ok = (result.success and bool(np.all(result.q >= lower))
-                  and bool(np.all(result.q <= upper))
-                  and (checker is None or checker.CheckConfigCollisionFree(q=result.q)))
+            # A projected point collides often (28 % at 0 % bias), and the checker's signed
+            # distances cost ~5x the penetration test on a colliding point: the same verdict.
+            ok = (result.success and bool(_all(result.q >= lower))
+                  and bool(_all(result.q <= upper))
+                  and (checker is None or not (colliding(result.q)
+                                               or not checker.CheckConfigCollisionFree(
+                                                   q=result.q))))
             if ok:
                 compliant += 1
                 compliant_from_kde += biased
