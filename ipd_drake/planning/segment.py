@@ -192,6 +192,11 @@ class SmoothingOptions:
     # that long, and the shortest plan is post-processed. Decided on the planner's paths
     # alone, so whatever the budget S (count; 0: one plan).
     detour_replans: int = 0
+    # A detour's replan (CBiRRT2) gives up once one of its trees has not grown for this many
+    # iterations (CbirrtOptions.one_tree_stall_iterations): a replan from a root no step
+    # leaves (a KF point next to the obstacle) otherwise runs to its iteration limit, and a
+    # failed replan is dropped anyway (iterations; 0: off).
+    detour_replan_stall: int = 0
     # The detour threshold: a ratio of the start-goal distance, and a slack in planner steps.
     detour_ratio: float = 3.0
     detour_slack: float = 6.0
@@ -204,7 +209,7 @@ class SmoothingOptions:
     def validate(self) -> None:
         """Raises ValueError naming the first invalid field."""
         for name in ("iterations", "shortening_passes", "kept_edge_replans",
-                     "detour_replans", "failure_replans"):
+                     "detour_replans", "failure_replans", "detour_replan_stall"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 0:
                 raise ValueError(f"smoothing {name} must be an integer >= 0, got {value!r}")
@@ -313,7 +318,9 @@ def _plan_without_detour(start: np.ndarray, goal: np.ndarray, callables: Segment
     if isinstance(planner, CbirrtPlanner):  # a replan costs a few times the first plan
         planner = dataclasses.replace(planner, options=dataclasses.replace(
             planner.options, max_iterations=min(planner.options.max_iterations, max(
-                _REPLAN_ITERATIONS_RATIO * result.num_iterations, _MIN_REPLAN_ITERATIONS))))
+                _REPLAN_ITERATIONS_RATIO * result.num_iterations, _MIN_REPLAN_ITERATIONS)),
+            one_tree_stall_iterations=(smoothing.detour_replan_stall
+                                       or planner.options.one_tree_stall_iterations)))
     for _ in range(smoothing.detour_replans):
         if not best_length > longest:
             break

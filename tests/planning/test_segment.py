@@ -138,11 +138,39 @@ def test_a_detour_is_planned_again_and_the_shortest_plan_kept():
     assert np.array_equal(loose.path, _plan(base).path)
 
 
+def test_a_stall_stop_for_detour_replans_only_drops_replans():
+    """The detour replans' stall stop never touches the first plan: one that never fires
+    (longer than any replan's iterations) changes nothing bitwise, and with the shortest stop
+    the segment still succeeds, no longer than its first plan (a stalled replan is dropped)."""
+    planner = mut.CbirrtPlanner(cbirrt.CbirrtOptions(step_size=0.2, max_iterations=2000,
+                                                     connection_tolerance=0.05,
+                                                     try_direct_connection=False))
+    base = dataclasses.replace(mut.default_smoothing(planner), detour_ratio=1.0,
+                               detour_slack=0.0, detour_replans=3)
+    plain = mut.plan_segment(np.array([1.0, 0.0]), np.array([-1.0, 0.0]), _callables(),
+                             planner=planner, smoothing=base, rng=np.random.default_rng(3))
+    never = mut.plan_segment(np.array([1.0, 0.0]), np.array([-1.0, 0.0]), _callables(),
+                             planner=planner, smoothing=dataclasses.replace(
+                                 base, detour_replan_stall=10_000),
+                             rng=np.random.default_rng(3))
+    assert np.array_equal(never.path, plain.path)
+    first = mut.plan_segment(np.array([1.0, 0.0]), np.array([-1.0, 0.0]), _callables(),
+                             planner=planner, smoothing=dataclasses.replace(
+                                 base, detour_replans=0), rng=np.random.default_rng(3))
+    at_once = mut.plan_segment(np.array([1.0, 0.0]), np.array([-1.0, 0.0]), _callables(),
+                               planner=planner, smoothing=dataclasses.replace(
+                                   base, detour_replan_stall=1), rng=np.random.default_rng(3))
+    assert at_once.success
+    assert _length(at_once.result.path) <= _length(first.result.path)
+
+
 def test_smoothing_options_reject_bad_detour_settings():
     with pytest.raises(ValueError, match="detour_replans"):
         mut.SmoothingOptions(detour_replans=-1).validate()
     with pytest.raises(ValueError, match="detour_ratio"):
         mut.SmoothingOptions(detour_ratio=-0.5).validate()
+    with pytest.raises(ValueError, match="detour_replan_stall"):
+        mut.SmoothingOptions(detour_replan_stall=-1).validate()
 
 
 def test_a_failed_plan_is_started_again():
