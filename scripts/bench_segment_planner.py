@@ -17,7 +17,7 @@ Planners, all built by :func:`ipd_drake.planning.segment.make_segment_planner` (
 ``evaluate pouring --segment-planner`` uses) and given the same
 :class:`~ipd_drake.planning.segment.SegmentCallables` from
 :func:`ipd_drake.robots.primitives.make_primitives` (projection by
-:func:`ipd_drake.manifolds.constraints.project`, collision by one SceneGraphCollisionChecker
+:func:`ipd_drake.manifolds.projection.project`, collision by one SceneGraphCollisionChecker
 with the Sawyer's planning collision model, ``--collision-model``, spheres by default as in
 the Sawyer domains):
 
@@ -88,8 +88,8 @@ import time
 
 import numpy as np
 
-from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.manifolds.tsr import Tsr
 from ipd_drake.planning.cbirrt import CbirrtOptions
 from ipd_drake.planning.segment import (

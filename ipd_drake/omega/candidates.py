@@ -10,7 +10,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ipd_drake.manifolds.constraints import ProjectionOptions, project
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.omega.points import constraint_ids
 
 

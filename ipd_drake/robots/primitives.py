@@ -7,7 +7,7 @@ base) from
 * a :class:`~ipd_drake.robots.kinematics.FrameKinematics` (the planning coordinates, in order,
   and their position limits),
 * a :class:`~ipd_drake.manifolds.constraints.ManifoldConstraint` over the same coordinates,
-  projected onto with :func:`ipd_drake.manifolds.constraints.project`, and
+  projected onto with :func:`ipd_drake.manifolds.projection.project`, and
 * a ``SceneGraphCollisionChecker`` (configuration and edge collision checks).
 
 Every callable validates its input in Python before Drake sees it, because Drake answers some
@@ -55,12 +55,8 @@ import numpy as np
 from pydrake.common import Parallelism
 from pydrake.planning import SceneGraphCollisionChecker
 
-from ipd_drake.manifolds.constraints import (
-    ManifoldConstraint,
-    ProjectionOptions,
-    clip_ufunc,
-    project_unchecked,
-)
+from ipd_drake.manifolds.constraints import ManifoldConstraint, clip_ufunc
+from ipd_drake.manifolds.projection import ProjectionOptions, project_unchecked
 from ipd_drake.planning.cbirrt import (
     DistanceFn,
     EdgeValidFn,
@@ -199,7 +195,7 @@ def make_primitives(checker: SceneGraphCollisionChecker, kinematics,
         edge_step_size: edge interpolation step (rad) set on the checker
             (``checker.set_edge_step_size``, which changes it for every user of the checker);
             None keeps the checker's own.
-        projection_options: options of :func:`ipd_drake.manifolds.constraints.project`; the default
+        projection_options: options of :func:`ipd_drake.manifolds.projection.project`; the default
             ``ProjectionOptions()`` when None.
         max_projection_travel: reject a projection that moves farther than this from its input
             (rad, L2; CBiRRT2 rejects far projections, which would give long, off-manifold

@@ -23,8 +23,8 @@ from pydrake.math import RigidTransform
 
 from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.lfd.imperfections import jitter_label_changes, ou_step
-from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.manifolds.tsr import Tsr
 
 

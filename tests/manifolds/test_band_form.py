@@ -51,7 +51,7 @@ def _constraints(kinematics):
 def _near_the_bands(kinematics, constraint, rng, count):
     """Configurations on both sides of the bands: random ones projected onto the constraint,
     then perturbed by about 0.03 rad or 0.001 rad (alternately)."""
-    from ipd_drake.manifolds.constraints import ProjectionOptions
+    from ipd_drake.manifolds.projection import ProjectionOptions
 
     out = []
     while len(out) < count:

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import ipd_drake.manifolds.constraints as mut
+import ipd_drake.manifolds.projection as projection
 
 
 class Circle:
@@ -21,26 +22,26 @@ class Circle:
 def test_protocol_and_projection():
     c = Circle()
     assert isinstance(c, mut.ManifoldConstraint)
-    r = mut.project(np.array([2.0, 1.0]), c)
+    r = projection.project(np.array([2.0, 1.0]), c)
     assert r.success and abs(np.hypot(*r.q) - 1.0) <= 0.01 * 1e-3
     assert mut.is_satisfied(c, r.q)
 
 
 def test_step_fraction_takes_that_share_of_the_step():
     c = Circle()
-    one = mut.project(np.array([3.0, 0.0]), c,
-                      options=mut.ProjectionOptions(max_iterations=1, step_fraction=0.25))
+    one = projection.project(np.array([3.0, 0.0]), c,
+                      options=projection.ProjectionOptions(max_iterations=1, step_fraction=0.25))
     # One Gauss-Newton step from (3, 0) lands on (1, 0); a quarter of it on (2.5, 0).
     np.testing.assert_allclose(one.q, [2.5, 0.0], atol=1e-6)
-    full = mut.project(np.array([3.0, 0.0]), c)
-    quarter = mut.project(np.array([3.0, 0.0]), c,
-                          options=mut.ProjectionOptions(step_fraction=0.25))
+    full = projection.project(np.array([3.0, 0.0]), c)
+    quarter = projection.project(np.array([3.0, 0.0]), c,
+                          options=projection.ProjectionOptions(step_fraction=0.25))
     assert full.success and quarter.success and quarter.iterations > full.iterations
 
 
 def test_projection_respects_box_and_reports_failure():
     c = Circle()
-    r = mut.project(np.array([2.0, 0.0]), c, lower=np.array([1.5, -1.0]),
+    r = projection.project(np.array([2.0, 0.0]), c, lower=np.array([1.5, -1.0]),
                     upper=np.array([3.0, 1.0]))
     assert not r.success and r.reason
     assert np.all(r.q >= [1.5, -1.0])
@@ -53,7 +54,7 @@ def test_stacked_and_unconstrained():
     s = mut.combine([Circle(), Circle()], 2)
     assert s.codim == 2 and s.tolerance.shape == (2,)
     assert u.value(np.zeros(2)).shape == (0,)
-    assert mut.project(np.ones(2), u).success
+    assert projection.project(np.ones(2), u).success
     with pytest.raises(ValueError):
         mut.StackedConstraint([])
 
@@ -87,7 +88,7 @@ def test_moving_coordinates_projection_leaves_fixed_coordinates_bitwise_unchange
     q0 = np.array([0.3, 0.123456789, 2.0])
     np.testing.assert_array_equal(dut.jacobian(q0), [[1.0, 0.0, 1.0]])
     np.testing.assert_array_equal(dut.value(q0), Plane3().value(q0))
-    r = mut.project(q0, dut)
+    r = projection.project(q0, dut)
     assert r.success and abs(r.q.sum() - 1.0) <= 1e-5
     assert r.q[1] == q0[1]  # bitwise
     # The minimum-norm step over the moving coordinates splits the correction evenly.
@@ -96,7 +97,7 @@ def test_moving_coordinates_projection_leaves_fixed_coordinates_bitwise_unchange
 
 def test_moving_coordinates_cannot_satisfy_a_residual_of_fixed_coordinates():
     dut = mut.MovingCoordinatesConstraint(Plane3(), np.array([False, False, False]))
-    r = mut.project(np.array([1.0, 1.0, 1.0]), dut)
+    r = projection.project(np.array([1.0, 1.0, 1.0]), dut)
     assert not r.success
     np.testing.assert_array_equal(r.q, [1.0, 1.0, 1.0])
 
@@ -109,7 +110,7 @@ def test_moving_coordinates_mask_is_checked():
 
 
 def test_solve_is_numpys_solve_bit_for_bit():
-    from ipd_drake.manifolds.constraints import _solve
+    from ipd_drake.manifolds.projection import _solve
 
     rng = np.random.default_rng(3)
     for n in (1, 2, 3, 4, 6):

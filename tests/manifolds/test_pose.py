@@ -11,10 +11,10 @@ import ipd_drake.manifolds.pose as mut
 from ipd_drake.domains.pouring.scene import POURING_START_Q
 from ipd_drake.manifolds.constraints import (
     ManifoldConstraint,
-    ProjectionOptions,
     finite_difference_jacobian,
     is_satisfied,
 )
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.manifolds.tsr import Tsr, TsrSet, rotation_from_quaternion_xyzw
 from ipd_drake.robots import sawyer, scenes
 
@@ -207,7 +207,7 @@ def test_unchecked_kinematics_are_the_checked_ones(kinematics, rng):
 
 def test_projection_validates_its_start_once(kinematics, rng):
     c = _mixed_constraint(kinematics, rng)
-    from ipd_drake.manifolds.constraints import project
+    from ipd_drake.manifolds.projection import project
 
     with pytest.raises(ValueError, match="shape"):
         project(np.zeros(6), c)
@@ -273,11 +273,8 @@ def test_batched_projection_is_the_one_at_a_time_one_bit_for_bit(kinematics, rng
 
 
 def test_batched_projection_of_other_constraints_goes_start_by_start(kinematics, rng):
-    from ipd_drake.manifolds.constraints import (
-        StackedConstraint,
-        project_batch_unchecked,
-        project_unchecked,
-    )
+    from ipd_drake.manifolds.constraints import StackedConstraint
+    from ipd_drake.manifolds.projection import project_batch_unchecked, project_unchecked
 
     c = StackedConstraint([mut.TsrConstraint(kinematics, upright_cup_tsr()),
                            _mixed_constraint(kinematics, rng)])

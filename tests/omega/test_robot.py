@@ -20,7 +20,8 @@ from ipd_drake.domains.pouring.scene import (
     POURING_START_Q,
     ROBOT_MODEL_INSTANCES,
 )
-from ipd_drake.manifolds.constraints import ProjectionOptions, band_residual, project
+from ipd_drake.manifolds.constraints import band_residual
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.omega.points import OmegaOptions
 from ipd_drake.omega.solvers import SolverConfig
 from ipd_drake.robots import sawyer

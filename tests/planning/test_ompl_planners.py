@@ -9,8 +9,8 @@ from ipd_drake.manifolds.constraints import (
     band_slope,
     finite_difference_jacobian,
     normalized_violation,
-    project,
 )
+from ipd_drake.manifolds.projection import project
 from ipd_drake.planning.cbirrt import CbirrtOptions, euclidean_distance, euclidean_steer
 from ipd_drake.planning.segment import SegmentCallables, make_segment_planner
 

@@ -8,8 +8,9 @@ import pytest
 
 import ipd_drake.robots.primitives as mut
 from ipd_drake.domains.pouring.scene import POURING_START_Q
-from ipd_drake.manifolds.constraints import ProjectionOptions, Unconstrained, is_satisfied
+from ipd_drake.manifolds.constraints import Unconstrained, is_satisfied
 from ipd_drake.manifolds.pose import TsrConstraint
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.manifolds.tsr import Tsr
 from ipd_drake.planning.cbirrt import CbirrtOptions, cbirrt
 from ipd_drake.robots import held_objects, sawyer, scenes

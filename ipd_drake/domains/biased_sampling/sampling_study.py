@@ -74,8 +74,8 @@ from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.lfd.importers import load_demonstrations
 from ipd_drake.lfd.keyframes import ConfigurationKde
 from ipd_drake.lfd.samplers import BiasedSampler, IdentityFeatureMap, UniformJointSampler
-from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint, project_batch_to_tsr, project_to_tsr
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.robots.sawyer import SawyerKinematics
 from ipd_drake.robots.scenes import penetration_prefilter
 

@@ -50,8 +50,8 @@ from ipd_drake.domains.biased_sampling.scene import (
 )
 from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.lfd.imperfections import ou_step
-from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.robots.sawyer import JOINT_NAMES, NEUTRAL_Q, SawyerKinematics
 
 _logger = logging.getLogger(__name__)

@@ -97,12 +97,8 @@ from ipd_drake.domains.handover.scene import (
     scene_text,
     variant_holders,
 )
-from ipd_drake.manifolds.constraints import (
-    ManifoldConstraint,
-    MovingCoordinatesConstraint,
-    ProjectionOptions,
-    project,
-)
+from ipd_drake.manifolds.constraints import ManifoldConstraint, MovingCoordinatesConstraint
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.omega.points import IntersectionMethod, IntersectionPoint, OmegaOptions
 from ipd_drake.omega.robot import RobotOmegaOptimizer
 from ipd_drake.planning.segment import SegmentCallables

@@ -42,13 +42,9 @@ from ipd_drake.domains.handover.scene import (
 from ipd_drake.lfd.demonstrations import Demonstration
 from ipd_drake.lfd.imperfections import SinusoidNoise, jitter_toggle_times, minimum_jerk
 from ipd_drake.lfd.synthetic import checked_demonstration, generate_seeded
-from ipd_drake.manifolds.constraints import (
-    MovingCoordinatesConstraint,
-    ProjectionOptions,
-    combine,
-    project,
-)
+from ipd_drake.manifolds.constraints import MovingCoordinatesConstraint, combine
 from ipd_drake.manifolds.pose import FrameConstraint, TiltConeResidual, TsrResidual
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.robots.scenes import config_collision_free
 
 _logger = logging.getLogger(__name__)

@@ -7,7 +7,8 @@ import numpy as np
 
 from ipd_drake.domains.planar.omega import planar_intersection_point
 from ipd_drake.domains.planar.world import PlanarDomain, PlanarDomainConfig
-from ipd_drake.manifolds.constraints import ManifoldConstraint, ProjectionOptions, project
+from ipd_drake.manifolds.constraints import ManifoldConstraint
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.omega.points import IntersectionMethod, IntersectionPoint, OmegaOptions
 from ipd_drake.sequencing.problem import SetProblem
 

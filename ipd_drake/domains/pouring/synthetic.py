@@ -43,8 +43,8 @@ from ipd_drake.lfd.imperfections import (
     smoothstep,
 )
 from ipd_drake.lfd.synthetic import checked_demonstration, generate_seeded
-from ipd_drake.manifolds.constraints import ProjectionOptions
 from ipd_drake.manifolds.pose import TsrConstraint, project_to_tsr
+from ipd_drake.manifolds.projection import ProjectionOptions
 from ipd_drake.manifolds.tsr import Tsr, rotation_from_quaternion_xyzw
 from ipd_drake.robots.sawyer import JOINT_NAMES, SawyerKinematics
 from ipd_drake.robots.scenes import build_robot_diagram, make_collision_checker

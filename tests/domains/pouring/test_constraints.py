@@ -12,12 +12,8 @@ from testing_paths import SHARED_DATA
 import ipd_drake.domains.pouring.constraints as mut
 from ipd_drake.domains.pouring.scene import POURING_START_Q
 from ipd_drake.lfd.importers.sawyer import load_sawyer_published
-from ipd_drake.manifolds.constraints import (
-    ProjectionOptions,
-    Unconstrained,
-    finite_difference_jacobian,
-    project,
-)
+from ipd_drake.manifolds.constraints import Unconstrained, finite_difference_jacobian
+from ipd_drake.manifolds.projection import ProjectionOptions, project
 from ipd_drake.robots import sawyer, scenes
 
 POURING_FILES = sorted(SHARED_DATA.glob("domain3_pouring/participant_*/raw_demo_*.json"))
