@@ -6,7 +6,8 @@ synthetic_2 --trials 1 --seed 0 --ip-method KF OO`` (both obstacle conditions). 
 trials fail by running CBiRRT2 to its iteration limit, most of these tests' time, and its failure
 is pinned by tests/sequencing/test_ipd_relaxation.py. The pouring file was last written when its
 planner began to check the Sawyer's sphere model, its search's edges at 0.05 rad and Toppra's grid
-at 4 points per bent interval (docs/performance.md); the planar file is older. Every column but
+at 4 points per bent interval (docs/performance.md), and its KF rows again when a kept edge at an
+off-manifold root stopped failing a segment; the planar file is older. Every column but
 the wall-clock ``planning_time_s`` must stay the same. The tests raise the per-
 segment time limit (600 s): none of the stored trials stopped by the clock, and a limit a loaded
 machine can hit would make a failure's reason ("timeout" instead of "max_iterations") depend on the
