@@ -122,15 +122,9 @@ def project_unchecked(q: np.ndarray, constraint: ManifoldConstraint, *,
     tolerance = constraint.tolerance
     tol = options.tolerance_scale * tolerance
     inv_w = None if weights is None else 1.0 / np.asarray(weights, dtype=float)
-    damping = options.damping
-    max_step = options.max_step
-    step_fraction = options.step_fraction
-    max_travel = options.max_travel
-    max_iterations = options.max_iterations
+    damping, max_step, step_fraction, max_travel, max_iterations = _iteration_settings(options)
     box = lower is not None or upper is not None
-    if box:
-        lo = lower if lower is not None else -np.inf
-        hi = upper if upper is not None else np.inf
+    lo, hi = _box(lower, upper)
     for it in range(max_iterations + 1):
         r = value(q)
         if _all(np.abs(r) <= tol):
@@ -199,15 +193,9 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
     tolerance = constraint.tolerance
     tol = (options.tolerance_scale * tolerance).tolist()
     codim = constraint.codim
-    damping = options.damping
-    max_step = options.max_step
-    step_fraction = options.step_fraction
-    max_travel = options.max_travel
-    max_iterations = options.max_iterations
+    damping, max_step, step_fraction, max_travel, max_iterations = _iteration_settings(options)
     box = lower is not None or upper is not None
-    if box:
-        lo = lower if lower is not None else -np.inf
-        hi = upper if upper is not None else np.inf
+    lo, hi = _box(lower, upper)
     diagonal = np.arange(codim)
     qs = list(starts)
     results: list[ProjectionResult | None] = [None] * len(qs)
@@ -292,6 +280,18 @@ def project_batch_unchecked(starts: Sequence[np.ndarray], constraint: ManifoldCo
         active = still
     return results
 
+
+
+def _iteration_settings(options: ProjectionOptions) -> tuple[float, float, float, float, int]:
+    """(damping, max_step, step_fraction, max_travel, max_iterations): the options an
+    iteration reads, as locals of the loop."""
+    return (options.damping, options.max_step, options.step_fraction, options.max_travel,
+            options.max_iterations)
+
+
+def _box(lower: np.ndarray | None, upper: np.ndarray | None):
+    """The (lo, hi) a box clip uses; an absent bound is infinite."""
+    return (lower if lower is not None else -np.inf, upper if upper is not None else np.inf)
 
 def _solve(A: np.ndarray, r: np.ndarray) -> np.ndarray:
     """A^-1 r by LAPACK's dgesv (what ``np.linalg.solve`` calls, bit for bit, without its
