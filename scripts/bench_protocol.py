@@ -23,7 +23,7 @@ trial bit-identical. ``--baseline REV`` adds the same run of another revision (e
     python scripts/bench_protocol.py --stops off approach:600 # the early stop on the same trials
     python scripts/bench_protocol.py --trials 25              # the whole protocol
     python scripts/bench_protocol.py --baseline 5c07b94       # today's code beside this checkout
-    python scripts/bench_protocol.py --test                   # smoke mode (KF and OO, 1 trial)
+    python scripts/bench_protocol.py --test                   # smoke mode: one KF trial
 """
 
 from __future__ import annotations
@@ -80,7 +80,7 @@ def run_protocol(root: Path, out: Path, *, trials: int, workers: int, fields: di
         command += ["--demos", str(data), "--participants", "1", "2", "3"]
     if test:
         command += ["--obstacle", "no", "--sampling", "biased", "--participants", "1",
-                    "--ip-method", "KF", "OO"]
+                    "--ip-method", "KF"]
     command += list(extra)
     env = dict(os.environ, PYTHONPATH=str(root), IPD_DRAKE_MODELS_DIR=str(root / "models"))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -164,12 +164,14 @@ def main() -> int:
                             export_revision(args.baseline, where), args.stops[0][1]))
         print(f"pouring protocol share: {trials} trial(s) per row and participant, "
               f"--workers {args.workers}, data {args.data if args.data.is_dir() else 'synthetic'}")
-        _, fixed_cpu, calibration = run_protocol(
-            REPO, where / "calibration", trials=1, workers=args.workers, fields={},
-            data=args.data, test=args.test, extra=() if args.test else CALIBRATION)
-        fixed_cpu -= sum(float(r["planning_time_s"]) for r in calibration)
-        print(f"calibration: {len(calibration)} cheap trial(s); fixed CPU of a run "
-              f"{fixed_cpu:.1f} s", flush=True)
+        fixed_cpu = 0.0  # smoke mode: no calibration run
+        if not args.test:
+            _, fixed_cpu, calibration = run_protocol(
+                REPO, where / "calibration", trials=1, workers=args.workers, fields={},
+                data=args.data, test=False, extra=CALIBRATION)
+            fixed_cpu -= sum(float(r["planning_time_s"]) for r in calibration)
+            print(f"calibration: {len(calibration)} cheap trial(s); fixed CPU of a run "
+                  f"{fixed_cpu:.1f} s", flush=True)
         for i, (label, root, fields) in enumerate(runs):
             wall, cpu, rows = run_protocol(root, where / f"run_{i}", trials=trials,
                                            workers=args.workers, fields=fields,
