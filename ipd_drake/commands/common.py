@@ -353,7 +353,7 @@ def demo_config(args: argparse.Namespace, schema):
     else:
         config.seed = args.seed
     for flag in ("synthetic_noise", "synthetic_misleading", "remedy", "remedy_budget",
-                 "strict_intersection_points", "smoothing_budget"):
+                 "strict_intersection_points", "smoothing_budget", "segment_stall"):
         value = getattr(args, flag, None)
         if value is not None:
             _set_field(config, EVALUATE_FIELDS[flag], value)

@@ -27,7 +27,12 @@ from ipd_drake.planning.cbirrt import (
     ValidFn,
     cbirrt,
 )
-from ipd_drake.planning.smoothing import densify_on_manifold, path_length, shortcut_smooth
+from ipd_drake.planning.smoothing import (
+    DensifyResult,
+    densify_on_manifold,
+    path_length,
+    shortcut_smooth,
+)
 
 
 @dataclasses.dataclass
@@ -380,18 +385,19 @@ def _post_process(path: np.ndarray, callables: SegmentCallables, *, planner: Seg
     return dense.path, counted_kept_edges(dense, path, callables)
 
 
-def counted_kept_edges(dense, path: np.ndarray, callables: SegmentCallables) -> int:
+def counted_kept_edges(dense: DensifyResult, path: np.ndarray,
+                       callables: SegmentCallables) -> int:
     """The edges densification kept that fail a segment (see
     ``SmoothingOptions.fail_on_kept_edges``): all but the first and last when their root
     (``path[0]``, ``path[-1]``) is off the segment's constraint (``callables.within_fn``)."""
-    kept = dense.num_edges_kept
-    if not kept or callables.within_fn is None:
-        return kept
-    last = len(path) - 2
-    start_off, goal_off = not callables.within_fn(path[0]), not callables.within_fn(path[-1])
-    off = {last: goal_off}
-    off[0] = start_off or (goal_off and last == 0)
-    return sum(1 for i in dense.kept_edges if not off.get(i, False))
+    if not dense.num_edges_kept or callables.within_fn is None:
+        return dense.num_edges_kept
+    exempt = set()
+    if not callables.within_fn(path[0]):
+        exempt.add(0)
+    if not callables.within_fn(path[-1]):
+        exempt.add(len(path) - 2)
+    return sum(1 for i in dense.kept_edges if i not in exempt)
 
 
 def _densify(path: np.ndarray, callables: SegmentCallables, step: float):

@@ -134,8 +134,9 @@ def test_remedy_is_bounded_by_its_retries_and_its_budget(misled):
     timed = plan(misled, 1, ip_method="OO",
                  remedy=remedy(time_budget_s=budget, max_retries=10**9))
     assert not timed.success and f"time budget of {budget:g} s used up" in timed.failure_reason
-    # Every segment's time limit is cut to what is left (slack for a loaded machine).
-    assert timed.planning_time_s < budget + 10.0
+    # The budget is checked before each segment and each retry: it ends the plan before any
+    # segment is planned and before any retry (counts, not the clock's reading).
+    assert not timed.retries and timed.failure_reason.startswith("segment 0 ")
 
 
 def test_remedy_redrawing_the_start_first_is_worse_here(misled):
@@ -160,4 +161,4 @@ def test_bad_remedy_options_are_named():
     with pytest.raises(ValueError, match="remedy.redraw_first"):
         mut.RemedyOptions(redraw_first="middle").validate()
     with pytest.raises(ValueError, match="remedy.time_budget_s"):
-        mut.RemedyOptions(time_budget_s=0).validate()
+        mut.RemedyOptions(time_budget_s=-1.0).validate()  # no clock: a value check
