@@ -477,6 +477,38 @@ def print_goals(goals: list[dict], args) -> None:
           f"variant): {'met' if met else 'NOT met'}")
 
 
+def run_baseline(args) -> int:
+    """Runs ``args.baseline``'s own benchmark (its script, its package) and prints its output."""
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    here = Path(__file__).resolve().parent
+    sys.path.insert(0, str(here))
+    from bench_speed import export_revision  # the same export as the speed goals
+
+    tmp = Path(tempfile.mkdtemp(prefix="bench_segment_"))
+    try:
+        root = export_revision(args.baseline, tmp)
+        command = [sys.executable, str(root / "scripts" / "bench_segment_planner.py"),
+                   "--seeds", str(args.seeds), "--first-seed", str(args.first_seed),
+                   "--time-limit", str(args.time_limit), "--planners", args.planners]
+        env = dict(os.environ, PYTHONPATH=str(root), IPD_DRAKE_MODELS_DIR=str(root / "models"))
+        print(f"== today: revision {args.baseline}, its own script and package (exported with "
+              f"git archive), its own defaults, the same seeds, planners and limit", flush=True)
+        done = subprocess.run(command, env=env, cwd=str(root), capture_output=True, text=True)
+        print(done.stdout.rstrip())
+        if done.returncode != 0:
+            print(f"error: --baseline {args.baseline}: its benchmark failed:\n"
+                  f"{done.stderr[-2000:]}", file=sys.stderr)
+            return 2
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(f"\n== new: {here.parent}", flush=True)
+    return 0
+
+
 def parse_args(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--seeds", type=int, default=20, help="runs per planner (seeds 0..N-1, "
@@ -516,6 +548,11 @@ def parse_args(argv=None):
     parser.add_argument("--test", action="store_true",
                         help="smoke mode: 2 seeds, 3 s limit, plus a determinism check")
     parser.add_argument("--verbose", action="store_true", help="print every run")
+    parser.add_argument("--baseline", metavar="REV",
+                        help="first run this git revision's own copy of this script and package "
+                        "(exported with git archive) on the same seeds, planners and limit: "
+                        "'today' beside this checkout; a revision without --variants plans "
+                        "its one variant (upright)")
     args = parser.parse_args(argv)
     args.variants = [v.strip() for v in args.variants.split(",") if v.strip()]
     unknown = sorted(set(args.variants) - set(VARIANTS))
@@ -536,6 +573,10 @@ def main(argv=None) -> int:
         print(f"error: --planners: unknown {sorted(unknown)}; choose from "
               f"{', '.join(ALL_PLANNERS)}", file=sys.stderr)
         return 2
+    if args.baseline:
+        status = run_baseline(args)
+        if status:
+            return status
     have_ompl = importlib.util.find_spec("ompl") is not None
     if not have_ompl and any(p.startswith("ompl") for p in planners):
         print("OMPL is not installed (pip install 'ompl==2.0.1', or the [bench] extra): "

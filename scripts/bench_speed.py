@@ -152,8 +152,13 @@ def export_revision(rev: str, where: Path) -> Path:
     """``git archive rev`` of this repository, unpacked into ``where``; returns the folder."""
     folder = where / f"rev_{rev}"
     folder.mkdir(parents=True)
-    archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], check=True,
-                             capture_output=True).stdout
+    done = subprocess.run(["git", "-C", str(REPO), "archive", rev], capture_output=True)
+    if done.returncode != 0:
+        reason = (done.stderr.decode(errors="replace").strip().splitlines() or ["git failed"])
+        print(f"error: --baseline {rev}: not a revision of {REPO} ({reason[-1]})",
+              file=sys.stderr)
+        raise SystemExit(2)
+    archive = done.stdout
     subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
     return folder
 

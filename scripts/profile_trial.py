@@ -18,17 +18,28 @@ call for cProfile to see) to the Python function that runs it, so the Python sha
 is an upper bound (a sampling profiler sees less).
 
     python scripts/profile_trial.py --domain pouring        # OO, the authors' participants 1-3
-    python scripts/profile_trial.py --domain planar --trials 5
+    python scripts/profile_trial.py --domain planar --trials 5 --baseline none   # this checkout
     python scripts/profile_trial.py --domain handover --sampling uniform
     python scripts/profile_trial.py --domain biased-sampling   # Domain I, 1000 points, 0 % bias
     python scripts/profile_trial.py --domain pouring --test    # smoke mode: one small trial
+
+Each side runs in a subprocess of this script that imports ``ipd_drake`` from its own folder:
+this checkout, and ``--baseline REV`` (52442c8 unless given) too (exported with ``git archive``
+into a temporary folder, as ``bench_speed.py`` does), so the compiled share prints as today
+against new in one run.
 """
 
 from __future__ import annotations
 
 import argparse
 import cProfile
+import json
+import os
 import pstats
+import shutil
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,6 +51,8 @@ SHARED = next((p for p in (REPO.parent / "shared" / "data", REPO.parents[1] / "s
 DOMAINS = ("planar", "pouring", "handover", "biased-sampling")
 PARTICIPANTS = ("1", "2", "3")
 TARGET_COMPILED_SHARE = 0.60
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_speed import DEFAULT_BASELINE, export_revision  # noqa: E402  (the same export)
 
 
 def make_run(domain: str, trials: int, sampling: str, test: bool):
@@ -116,27 +129,29 @@ def make_run(domain: str, trials: int, sampling: str, test: bool):
     return run
 
 
-#: Stages of a trial: (label, file name, function); cProfile's cumulative time of each (a
-#: stage's own callees included, so the shares need not add up to 100 %).
-STAGES = (("CBiRRT2 search", "cbirrt.py", "cbirrt"),
-          ("shortcut smoothing", "smoothing.py", "shortcut_smooth"),
-          ("densification", "smoothing.py", "densify_on_manifold"),
-          ("intersection points (Omega)", "robot.py", "intersection_point"),
-          ("intersection points (planar Omega)", "omega.py", "planar_intersection_point"),
-          ("timing (Toppra)", "toppra.py", "time_segments"),
-          ("re-validation", "validate.py", "validate_trajectory"),
-          ("projections", "constraints.py", "project_unchecked"),
-          ("projections (batched)", "constraints.py", "project_batch_unchecked"),
-          ("collision queries (Drake)", "~", "CheckConfig"))
+#: Stages of a trial: (label, file names, function); cProfile's cumulative time of each (a
+#: stage's own callees included, so the shares need not add up to 100 %). The projection moved
+#: from constraints.py to projection.py: both names count, for a baseline revision.
+STAGES = (("CBiRRT2 search", ("cbirrt.py",), "cbirrt"),
+          ("shortcut smoothing", ("smoothing.py",), "shortcut_smooth"),
+          ("densification", ("smoothing.py",), "densify_on_manifold"),
+          ("intersection points (Omega)", ("robot.py",), "intersection_point"),
+          ("intersection points (planar Omega)", ("omega.py",), "planar_intersection_point"),
+          ("timing (Toppra)", ("toppra.py",), "time_segments"),
+          ("re-validation", ("validate.py",), "validate_trajectory"),
+          ("projections", ("projection.py", "constraints.py"), "project_unchecked"),
+          ("projections (batched)", ("projection.py", "constraints.py"),
+           "project_batch_unchecked"),
+          ("collision queries (Drake)", ("~",), "CheckConfig"))
 
 
 def stage_times(stats: pstats.Stats) -> list[tuple[str, float]]:
     """(label, cumulative seconds) of every stage of :data:`STAGES` the profile saw."""
     out = []
-    for label, filename, name in STAGES:
+    for label, filenames, name in STAGES:
         seconds = sum(ct for (f, _, n), (_, _, _, ct, _) in stats.stats.items()
-                      if (Path(f).name == filename or f == filename) and (
-                          n == name or (filename == "~" and name in n)))
+                      if (Path(f).name in filenames or f in filenames) and (
+                          n == name or ("~" in filenames and name in n)))
         if seconds > 0:
             out.append((label, seconds))
     return out
@@ -154,30 +169,35 @@ def category(key: tuple[str, int, str]) -> str:
     return "other C builtins"
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--domain", default="pouring", choices=DOMAINS)
-    parser.add_argument("--trials", type=int, default=1,
-                        help="trials per participant and obstacle condition (runs for "
-                             "biased-sampling)")
-    parser.add_argument("--sampling", default="biased", choices=["biased", "uniform"])
-    parser.add_argument("--top", type=int, default=15, help="functions listed by own time")
-    parser.add_argument("--out", help="also write the cProfile stats to this file")
-    parser.add_argument("--test", action="store_true", help="smoke mode")
-    args = parser.parse_args()
-    run = make_run(args.domain, 1 if args.test else args.trials, args.sampling, args.test)
-    profile = cProfile.Profile()
+def profile(domain: str, trials: int, sampling: str, test: bool, top: int,
+            out: str | None) -> dict:
+    """Profiles the trials in this process (whichever ipd_drake is on the path): the figures."""
+    run = make_run(domain, trials, sampling, test)
+    prof = cProfile.Profile()
     t0 = time.perf_counter()
-    profile.enable()
+    prof.enable()
     what = run()
-    profile.disable()
+    prof.disable()
     wall = time.perf_counter() - t0
-    stats = pstats.Stats(profile)
+    stats = pstats.Stats(prof)
     totals: dict[str, float] = {}
     for key, (_, _, tottime, _, _) in stats.stats.items():
         totals[category(key)] = totals.get(category(key), 0.0) + tottime
+    rows = sorted(stats.stats.items(), key=lambda item: -item[1][2])[:top]
+    functions = [(tottime, cumtime, calls, category((filename, line, name)),
+                  name if filename == "~" else f"{Path(filename).name}:{line}({name})")
+                 for (filename, line, name), (_, calls, tottime, cumtime, _) in rows]
+    if out:
+        stats.dump_stats(out)
+    return {"what": what, "wall_s": wall, "totals": totals, "stages": stage_times(stats),
+            "functions": functions}
+
+
+def report(domain: str, side: str, figures: dict) -> float:
+    """Prints one side's profile; returns its compiled share."""
+    totals = figures["totals"]
     total = sum(totals.values())
-    print(f"{args.domain}: {what}; {wall:.2f} s under the profiler")
+    print(f"{side}: {domain}: {figures['what']}; {figures['wall_s']:.2f} s under the profiler")
     for name in ("Drake", "numpy/scipy C", "other C builtins", "Python"):
         seconds = totals.get(name, 0.0)
         print(f"  {name:17} {seconds:8.3f} s  {100 * seconds / total:5.1f} %")
@@ -187,16 +207,64 @@ def main() -> int:
           f"{100 * all_c:.1f} %); target >= {100 * TARGET_COMPILED_SHARE:.0f} %: "
           f"{'met' if compiled >= TARGET_COMPILED_SHARE else 'NOT met'}")
     print("stages (cumulative, nested stages included in their callers):")
-    for label, seconds in stage_times(stats):
+    for label, seconds in figures["stages"]:
         print(f"  {label:35} {seconds:8.3f} s  {100 * seconds / total:5.1f} %")
-    print(f"top {args.top} functions by own time:")
-    rows = sorted(stats.stats.items(), key=lambda item: -item[1][2])[:args.top]
-    for (filename, line, name), (_, calls, tottime, cumtime, _) in rows:
-        where = name if filename == "~" else f"{Path(filename).name}:{line}({name})"
-        print(f"  {tottime:8.3f} s own {cumtime:8.3f} s cum {calls:8d} calls  "
-              f"[{category((filename, line, name))}] {where}")
-    if args.out:
-        stats.dump_stats(args.out)
+    print(f"top {len(figures['functions'])} functions by own time:")
+    for tottime, cumtime, calls, kind, where in figures["functions"]:
+        print(f"  {tottime:8.3f} s own {cumtime:8.3f} s cum {calls:8d} calls  [{kind}] {where}")
+    print()
+    return compiled
+
+
+def run_side(root: Path, args: argparse.Namespace) -> dict:
+    """One side's profile in a subprocess that imports ipd_drake from ``root``."""
+    env = dict(os.environ, PYTHONPATH=str(root), IPD_DRAKE_MODELS_DIR=str(root / "models"))
+    command = [sys.executable, str(Path(__file__).resolve()), "--worker", "--domain",
+               args.domain, "--trials", str(args.trials), "--sampling", args.sampling,
+               "--top", str(args.top)] + (["--test"] if args.test else [])
+    if args.out and root == REPO:
+        command += ["--out", str(Path(args.out).resolve())]
+    done = subprocess.run(command, env=env, cwd=str(root), capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"profile under {root} failed:\n{done.stderr[-3000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--domain", default="pouring", choices=DOMAINS)
+    parser.add_argument("--trials", type=int, default=1,
+                        help="trials per participant and obstacle condition (runs for "
+                             "biased-sampling)")
+    parser.add_argument("--sampling", default="biased", choices=["biased", "uniform"])
+    parser.add_argument("--top", type=int, default=15, help="functions listed by own time")
+    parser.add_argument("--baseline", default=None,
+                        help=f"git revision of 'today' ({DEFAULT_BASELINE}, bench_speed's; "
+                             "'none' profiles this checkout only, as --test does unless given)")
+    parser.add_argument("--out", help="also write this checkout's cProfile stats to this file")
+    parser.add_argument("--test", action="store_true", help="smoke mode")
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.test:
+        args.trials = 1
+    if args.worker:
+        print(json.dumps(profile(args.domain, args.trials, args.sampling, args.test, args.top,
+                                 args.out)))
+        return 0
+    baseline = args.baseline or ("none" if args.test else DEFAULT_BASELINE)
+    tmp = Path(tempfile.mkdtemp(prefix="profile_trial_"))
+    try:
+        sides = {"new": REPO}
+        if baseline != "none":
+            sides = {f"today ({baseline})": export_revision(baseline, tmp),
+                     "new": REPO}
+        shares = {side: report(args.domain, side, run_side(root, args))
+                  for side, root in sides.items()}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    if len(shares) > 1:
+        print("compiled share, today -> new: "
+              + " -> ".join(f"{100 * v:.1f} %" for v in shares.values()))
     return 0
 
 

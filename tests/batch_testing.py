@@ -202,12 +202,15 @@ def wait_until(predicate, timeout: float, what: str, *, period: float = 0.05):
 
 @contextlib.contextmanager
 def cpu_hog(processes: int | None = None):
-    """Busy-loop processes, one per CPU by default, for the duration of the block.
+    """Busy-loop processes, by default one per CPU not already kept busy by the suite's other
+    pytest-xdist workers (``-n 2`` on 2 CPUs: one hog beside the other worker's tests), for the
+    duration of the block.
 
     They run at normal priority, so that the code under test competes for the CPU as on a CI
-    machine at load 4-6 (here: the machine's load plus ``processes``).
+    machine at load 4-6 (here: the machine's load plus ``processes`` plus the other workers).
     """
-    n = processes or len(os.sched_getaffinity(0))
+    others = max(0, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1) - 1)
+    n = processes or max(1, len(os.sched_getaffinity(0)) - others)
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"],
                              stdin=subprocess.DEVNULL) for _ in range(n)]
     try:
