@@ -1,7 +1,7 @@
 """Shared fixtures: the shared-data folder beside the repository, seeded generators; the
-browser tests beside a busy loop on every CPU; with ``IPD_DRAKE_TEST_CPU_HOG=N`` the whole
-session runs beside N busy-loop processes instead (``0``: none). Outcomes must not depend on
-the machine's load."""
+browser tests beside busy loops that keep every CPU busy; with ``IPD_DRAKE_TEST_CPU_HOG=N``
+the whole session runs beside N busy-loop processes instead (``0``: none). Outcomes must not
+depend on the machine's load."""
 
 from __future__ import annotations
 
@@ -36,8 +36,8 @@ def _session_cpu_hog():
 
 @pytest.fixture(autouse=True)
 def _browser_tests_on_a_loaded_machine(request):
-    """Every browser test runs beside a busy loop on every CPU (unless the whole session
-    already does, or ``IPD_DRAKE_TEST_CPU_HOG=0``): their outcome must not depend on the
+    """Every browser test runs beside busy loops that keep every CPU busy (unless the whole
+    session already does, or ``IPD_DRAKE_TEST_CPU_HOG=0``): their outcome must not depend on the
     machine's load, and this proves it on every run (the batch engine's isolation tests do the
     same, tests/evaluation/batch)."""
     setting = os.environ.get("IPD_DRAKE_TEST_CPU_HOG", "").strip()
