@@ -17,7 +17,8 @@ Goals (issue 17; targets are wall-clock medians on this 2-core machine):
 * ``planar``: OO, biased sampling, the authors' participants 1-3 (synthetic when missing),
   <= 0.01 s;
 * ``orientation``: Domain I, 1000 compliant points at 0 % bias, <= 0.3 s per run;
-* ``handover-biased`` / ``handover-uniform``: OO on the synthetic participant, <= 1 s / <= 2 s.
+* ``handover-biased`` / ``handover-uniform``: OO on the synthetic participant, <= 1 s / <= 2 s
+  (4 x ``--trials`` trials: its one cell).
 
     python scripts/bench_speed.py                        # baseline 52442c8, 2 trials per cell
     python scripts/bench_speed.py --trials 5 --goals pouring planar
@@ -49,6 +50,10 @@ GOALS = ("pouring", "planar", "orientation", "handover-biased", "handover-unifor
 TARGETS = {"pouring": 0.1, "planar": 0.01, "orientation": 0.3, "handover-biased": 1.0,
            "handover-uniform": 2.0}
 PARTICIPANTS = ("1", "2", "3")
+#: The hand-over has one participant and one condition: its goals run this many times --trials,
+#: so that their medians are over as many trials as the planar goal's and the pouring goal's
+#: (one or two long CBiRRT2 searches move a median of 2 by 2x).
+HANDOVER_CELL_FACTOR = 4
 
 
 # ----------------------------------------------------------------------------- the worker
@@ -142,7 +147,7 @@ def _worker(goal: str, trials: int, test: bool, shared: Path) -> list[dict]:
         participant = next(iter(by_participant))
         task, _ = build_task(config, {participant: by_participant[participant]})
         keys = [TrialKey("handover", participant, sampling, "OO", "no", t)
-                for t in range(trials)]
+                for t in range(trials if test else HANDOVER_CELL_FACTOR * trials)]
         return _trial_times(task, keys)
     raise ValueError(f"unknown goal {goal!r}")
 
@@ -186,7 +191,8 @@ def main() -> int:
                         help=f"git revision of 'today' ({DEFAULT_BASELINE}; 'none' to skip; "
                              "--test skips it unless given)")
     parser.add_argument("--trials", type=int, default=2,
-                        help="trials per cell (participant x obstacle, or runs of Domain I)")
+                        help="trials per cell (participant x obstacle, or runs of Domain I; "
+                             f"the hand-over's one cell: {HANDOVER_CELL_FACTOR} x this)")
     parser.add_argument("--goals", nargs="+", default=list(GOALS), choices=GOALS)
     parser.add_argument("--repeats", type=int, default=1,
                         help="times each side runs each goal (alternating which goes first)")
