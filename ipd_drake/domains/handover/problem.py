@@ -189,6 +189,11 @@ class HandoverProblemConfig:
     # re-validation's collision_step, as in pouring, so that an edge the planner accepts is one
     # the timed trajectory's check accepts.
     edge_step_size: float = VALIDATION_COLLISION_STEP
+    # The search's coarser edge resolution (rad and m, spaced by edge_metric; None: the
+    # search checks at edge_step_size too), as pouring's search_edge_step_size_rad: CBiRRT2's
+    # steps and connections are checked this coarsely, and densification checks every edge
+    # of the path that leaves the planner at edge_step_size.
+    search_edge_step_size: float | None = 0.05
     # How edges are cut into checked points by edge_step_size: "max" (no coordinate moves
     # more than that between two checks, the re-validation's own rule, fewer points) or
     # "checker" (Drake's L2 over the 16 coordinates).
@@ -221,6 +226,9 @@ class HandoverProblemConfig:
         """Raises ValueError naming the first invalid field."""
         self.constraints.validate()
         check_fields(self, positive=("step_size", "edge_step_size", "base_metric_weight"))
+        if self.search_edge_step_size is not None:
+            check_number("search_edge_step_size", self.search_edge_step_size, lowest=0.0,
+                         strict_low=True)
         check_number("collision_padding_m", self.collision_padding_m, lowest=0.0)
         check_number("omega_max_move", self.omega_max_move, lowest=0.0, strict_low=True,
                      finite=False)  # inf disables the trust region
@@ -361,12 +369,14 @@ class HandoverProblem:
             restricted = MovingCoordinatesConstraint(planning, moving)
             primitives = make_primitives(v.checker, v.kinematics, restricted,
                                          step_size=self.config.step_size,
-                                         edge_metric=self.config.edge_metric)
+                                         edge_metric=self.config.edge_metric,
+                                         search_edge_step_size=self.config.search_edge_step_size)
             callables = SegmentCallables(
                 sample_fn=primitives.sample_fn, distance_fn=self._distance_fn,
                 steer_fn=self._steer_fn, project_fn=primitives.project_fn,
                 is_valid_fn=primitives.is_valid_fn,
-                is_edge_valid_fn=primitives.is_edge_valid_fn, constraint=restricted,
+                is_edge_valid_fn=primitives.is_edge_valid_fn,
+                search_edge_valid_fn=primitives.search_edge_valid_fn, constraint=restricted,
                 lower=primitives.lower, upper=primitives.upper,
                 within_fn=within_constraint(constraint))
             self._segments[key] = Segment(index, ids, constraint, planning, callables, moving)
