@@ -127,6 +127,18 @@ def test_bad_config_names_the_field():
         mut.HandoverProblemConfig(planning_margin=0.01).validate()
     with pytest.raises(ValueError, match="omega_max_move"):
         mut.HandoverProblemConfig(omega_max_move=0.0).validate()
+    with pytest.raises(ValueError, match="search_edge_step_size"):
+        mut.HandoverProblemConfig(search_edge_step_size=0.0).validate()
+    mut.HandoverProblemConfig(search_edge_step_size=None).validate()  # the fine check
+
+
+def test_the_search_checks_edges_coarsely_and_the_path_finely(problem):
+    """CBiRRT2's edges at search_edge_step_size; the edges that leave the planner (shortcuts,
+    densification) at edge_step_size."""
+    callables = problem.segment(SEQUENCE, 0).callables
+    assert callables.search_edge_valid_fn is not None
+    assert callables.search_edge_valid_fn is not callables.is_edge_valid_fn
+    assert problem.config.search_edge_step_size > problem.config.edge_step_size
 
 
 def test_the_planner_keeps_a_clearance_the_re_validation_does_not(problem):
