@@ -41,12 +41,11 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED = next((p for p in (REPO.parent / "shared" / "data", REPO.parents[1] / "shared" / "data")
-               if p.is_dir()), REPO.parent / "shared" / "data")
 PROTOCOL_TRIALS = 900  # 3 participants x 12 rows x 25 trials
 TARGET_MIN = 15.0
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_speed import export_revision  # noqa: E402  (the same export as the speed goals)
+# The same data folder and baseline export as the speed goals.
+from bench_speed import SHARED, export_revision  # noqa: E402
 
 #: Early-stop settings: name -> the planner fields a --config file sets.
 STOP_FIELDS = {"approach": "approach_stall_iterations", "one-tree": "one_tree_stall_iterations",

@@ -82,9 +82,13 @@ import dataclasses
 import importlib.util
 import math
 import os
+import shutil
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -479,11 +483,6 @@ def print_goals(goals: list[dict], args) -> None:
 
 def run_baseline(args) -> int:
     """Runs ``args.baseline``'s own benchmark (its script, its package) and prints its output."""
-    import shutil
-    import subprocess
-    import tempfile
-    from pathlib import Path
-
     here = Path(__file__).resolve().parent
     sys.path.insert(0, str(here))
     from bench_speed import export_revision  # the same export as the speed goals

@@ -50,9 +50,9 @@ GOALS = ("pouring", "planar", "orientation", "handover-biased", "handover-unifor
 TARGETS = {"pouring": 0.1, "planar": 0.01, "orientation": 0.3, "handover-biased": 1.0,
            "handover-uniform": 2.0}
 PARTICIPANTS = ("1", "2", "3")
-#: The hand-over has one participant and one condition: its goals run this many times --trials,
-#: so that their medians are over as many trials as the planar goal's and the pouring goal's
-#: (one or two long CBiRRT2 searches move a median of 2 by 2x).
+#: The hand-over has one participant and one condition: its goals run this many times --trials
+#: (8 at the default 2, against the planar goal's 6 and the pouring goal's 12): one or two long
+#: CBiRRT2 searches moved a median of 2 trials by 2x.
 HANDOVER_CELL_FACTOR = 4
 
 

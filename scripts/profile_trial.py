@@ -44,15 +44,12 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-#: The authors' data: ``../shared/data`` beside the repository (or beside the folder holding
-#: it, for a git worktree one level down); ``--data`` overrides it.
-SHARED = next((p for p in (REPO.parent / "shared" / "data", REPO.parents[1] / "shared" / "data")
-               if p.is_dir()), REPO.parent / "shared" / "data")
 DOMAINS = ("planar", "pouring", "handover", "biased-sampling")
 PARTICIPANTS = ("1", "2", "3")
 TARGET_COMPILED_SHARE = 0.60
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_speed import DEFAULT_BASELINE, export_revision  # noqa: E402  (the same export)
+# The same data folder and baseline export as the speed goals.
+from bench_speed import DEFAULT_BASELINE, SHARED, export_revision  # noqa: E402
 
 
 def make_run(domain: str, trials: int, sampling: str, test: bool):
